@@ -293,5 +293,5 @@ pub fn initial_state(sys: &ImpactSystem, seed: u64, member: usize) -> InitialSta
             BallState { x_m: r * th.cos(), y_m: r * th.sin(), vx_m_s: 0.0, vy_m_s: 0.0, spin_rad_s: 0.0 }
         })
         .collect();
-    InitialState { q: vec![0.0; sys.n_q()], qd: vec![0.0; sys.n_q()], balls }
+    InitialState::new(vec![0.0; sys.n_q()], vec![0.0; sys.n_q()], balls)
 }

@@ -15,8 +15,9 @@ pub mod stability;
 
 use crate::physics::{Cancel, Progress};
 
-/// Version of the numerical code stored with every result (bump when results may change).
-pub const SOLVER_VERSION: &str = concat!("boresim-", env!("CARGO_PKG_VERSION"), "/solver-1");
+/// Version of the numerical code stored with every result (bump when results may change). solver-2: map defaults
+/// (200-period settling, continuation), continued runs keep the contact memory, fast tanh in the friction law.
+pub const SOLVER_VERSION: &str = concat!("boresim-", env!("CARGO_PKG_VERSION"), "/solver-2");
 
 /// A validated job.
 #[derive(Debug, Clone)]

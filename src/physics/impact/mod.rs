@@ -46,7 +46,7 @@ pub struct Ball {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction {
     pub coefficient: f64,
-    /// Speed below which friction fades linearly to zero [m/s] (removes the sign discontinuity; see README).
+    /// Slip-speed scale of the tanh regularisation [m/s] (removes the sign discontinuity; see README).
     pub regularisation_speed_m_s: f64,
 }
 

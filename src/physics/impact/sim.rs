@@ -33,6 +33,18 @@ pub struct InitialState {
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
     pub balls: Vec<BallState>,
+    /// The contact law's memory: the approach speed δ̇⁻ [m/s] of each ball's open contact (`None`: not touching).
+    /// Empty, or one entry per ball. A final state carries it, so a run continued from it is the same hybrid
+    /// system as one uninterrupted run; a ball that starts touching without it takes its normal speed (at least
+    /// the floor) as δ̇⁻ — for a ball resting on the wall that is the floor, i.e. a very stiff dashpot.
+    pub contact_approach_speed_m_s: Vec<Option<f64>>,
+}
+
+impl InitialState {
+    /// A state with no open contacts recorded.
+    pub fn new(q: Vec<f64>, qd: Vec<f64>, balls: Vec<BallState>) -> Self {
+        InitialState { q, qd, balls, contact_approach_speed_m_s: Vec::new() }
+    }
 }
 
 /// How long and how finely to run.
@@ -228,7 +240,11 @@ pub fn simulate(
     sys.validate()?;
     exc.validate()?;
     let nq = sys.n_q();
-    if init.q.len() != nq || init.qd.len() != nq || init.balls.len() != sys.balls.len() {
+    if init.q.len() != nq
+        || init.qd.len() != nq
+        || init.balls.len() != sys.balls.len()
+        || !(init.contact_approach_speed_m_s.is_empty() || init.contact_approach_speed_m_s.len() == sys.balls.len())
+    {
         return Err(ImpactError::invalid("initial_state", "dimensions do not match the system".into()));
     }
     let s = settings;
@@ -245,15 +261,16 @@ pub fn simulate(
         return Err(ImpactError::invalid("relative_tolerance", format!("must be in (1e-13, 1e-2), got {}", s.rtol)));
     }
     let c = sys.free_travel_m;
-    // A ball may start touching the wall (a continued run ends with balls in contact), but not deeper than a
-    // contact could press it (1 % of the free travel).
+    // A ball may start touching the wall (a continued run ends with balls in contact, pressed in by up to a few
+    // per cent of the free travel at small gaps and high forces: 1.6 % measured), but not as deep as a second
+    // free travel, which no contact force could reach.
     for (j, b) in init.balls.iter().enumerate() {
         let (cv, _) = cavity(&sys.balls[j].phi, &init.q, &init.qd);
         let rho = ((b.x_m - cv[0]).powi(2) + (b.y_m - cv[1]).powi(2)).sqrt();
-        if !rho.is_finite() || rho >= 1.01 * c {
+        if !rho.is_finite() || rho >= 2.0 * c {
             return Err(ImpactError::invalid(
                 format!("initial_state.balls[{j}]"),
-                format!("starts {rho} m from the cavity centre, beyond the free travel {c} m"),
+                format!("starts {rho} m from the cavity centre, more than twice the free travel {c} m"),
             ));
         }
     }
@@ -305,11 +322,18 @@ pub fn simulate(
         atol_pos: s.rtol * c,
         atol_vel: s.rtol * c * w_f,
     };
-    // balls starting in contact open their contact now (approach speed: the normal speed, at least the floor)
+    // balls starting in contact open their contact now (approach speed: the carried one, else the normal speed,
+    // at least the floor)
     for j in 0..nb {
         let (g, _) = sim.gap_at(j, 0.0, &sim.q, &sim.qd);
         if g >= 0.0 {
             sim.open_contact(j, false);
+            if let Some(Some(v)) = init.contact_approach_speed_m_s.get(j)
+                && v.is_finite()
+                && let Some(c) = sim.contact[j].as_mut()
+            {
+                c.approach_speed = v.max(sys.approach_speed_floor_m_s);
+            }
         }
     }
     let e0 = sim.energy();
@@ -882,9 +906,26 @@ impl Sim<'_> {
             ledger,
             balls,
             solver: self.stats,
-            final_state: InitialState { q: self.q.clone(), qd: self.qd.clone(), balls: self.balls.clone() },
+            final_state: InitialState {
+                q: self.q.clone(),
+                qd: self.qd.clone(),
+                balls: self.balls.clone(),
+                contact_approach_speed_m_s: self.contact.iter().map(|c| c.map(|c| c.approach_speed)).collect(),
+            },
         })
     }
+}
+
+/// tanh to within 4e-16 absolute (all the friction force needs), at a third of libm's cost: libm's `tanh` goes
+/// through `expm1` for full relative accuracy near zero and took a third of the whole solver's time (perf, small-gap
+/// map cell). Beyond |x| = 19.1, tanh(x) rounds to ±1.
+#[inline]
+pub(crate) fn tanh_fast(x: f64) -> f64 {
+    if x.abs() >= 19.1 {
+        return x.signum();
+    }
+    let e = (2.0 * x).exp();
+    (e - 1.0) / (e + 1.0)
 }
 
 /// Right-hand side of the contact phase: y = [q, q̇, (x, y, ẋ, ẏ, ω) per touching ball, W, D_modal, D_contact, D_fric].
@@ -934,7 +975,7 @@ fn contact_rhs(
             let delta_dot = rvx * nx + rvy * ny;
             let vt = rvx * tx + rvy * ty + w * ball.radius_m;
             let (fn_, fel) = sys.law.force(sys.hertz_constant, delta, delta_dot, v_app[s]);
-            let ft = if mu > 0.0 { -mu * fn_ * (vt / v_reg).tanh() } else { 0.0 };
+            let ft = if mu > 0.0 { -mu * fn_ * tanh_fast(vt / v_reg) } else { 0.0 };
             fx = -fn_ * nx + ft * tx;
             fy = -fn_ * ny + ft * ty;
             torque = ball.radius_m * ft;

@@ -29,11 +29,11 @@ pub(crate) fn measured_rebound(law: ContactLaw, v0: f64) -> f64 {
     let sys = wall_system(law);
     let c = sys.free_travel_m;
     let t_hit = c / v0;
-    let init = InitialState {
-        q: vec![0.0; 2],
-        qd: vec![0.0; 2],
-        balls: vec![BallState { x_m: 0.0, y_m: 0.0, vx_m_s: v0, vy_m_s: 0.0, spin_rad_s: 0.0 }],
-    };
+    let init = InitialState::new(
+        vec![0.0; 2],
+        vec![0.0; 2],
+        vec![BallState { x_m: 0.0, y_m: 0.0, vx_m_s: v0, vy_m_s: 0.0, spin_rad_s: 0.0 }],
+    );
     let set = RunSettings {
         t_end_s: t_hit * 1.5,
         t_measure_from_s: 0.0,
@@ -113,12 +113,12 @@ fn kelvin_voigt_matches_the_clipped_oscillator() {
 fn friction_spins_up_an_oblique_ball_and_dissipates() {
     let mut sys = wall_system(ContactLaw::Flores { restitution: 0.6 });
     sys.friction.coefficient = 0.1;
-    let init = InitialState {
-        q: vec![0.0; 2],
-        qd: vec![0.0; 2],
-        // off-centre start, so the ball meets the wall obliquely (a radial path would have no tangential slip)
-        balls: vec![BallState { x_m: 0.0, y_m: -1.0e-4, vx_m_s: 0.05, vy_m_s: 0.0, spin_rad_s: 0.0 }],
-    };
+    // off-centre start, so the ball meets the wall obliquely (a radial path would have no tangential slip)
+    let init = InitialState::new(
+        vec![0.0; 2],
+        vec![0.0; 2],
+        vec![BallState { x_m: 0.0, y_m: -1.0e-4, vx_m_s: 0.05, vy_m_s: 0.0, spin_rad_s: 0.0 }],
+    );
     let t_hit = (1.65e-4f64.powi(2) - 1.0e-4f64.powi(2)).sqrt() / 0.05;
     let set = RunSettings {
         t_end_s: t_hit * 1.4,
@@ -167,7 +167,7 @@ fn without_contacts_the_bar_is_the_exact_linear_steady_state() {
         series: None,
     };
     let period = 2.0 * std::f64::consts::PI / wf;
-    let init = InitialState { q: vec![0.0; 2], qd: vec![0.0; 2], balls: vec![] };
+    let init = InitialState::new(vec![0.0; 2], vec![0.0; 2], vec![]);
     let set = RunSettings {
         t_end_s: 800.0 * period,
         t_measure_from_s: 200.0 * period,
@@ -206,4 +206,59 @@ fn rebound_table() {
         let flores = measured_rebound(ContactLaw::Flores { restitution: e }, 0.05);
         assert!(flores < e && flores > 0.85 * e, "Flores stays close below the requested e");
     }
+}
+
+/// A run stopped in the middle of a contact and continued from its final state is the same hybrid system as one
+/// uninterrupted run: the final state carries the contact law's memory (the approach speed δ̇⁻), so the rebound is
+/// the same. Without it the continued contact takes the current (smaller) normal speed as δ̇⁻, a stiffer dashpot.
+#[test]
+fn a_run_continued_mid_contact_keeps_the_contact_memory() {
+    let law = ContactLaw::Flores { restitution: 0.6 };
+    let v0 = 0.05;
+    let uninterrupted = measured_rebound(law, v0);
+    let sys = wall_system(law);
+    let t_hit = sys.free_travel_m / v0;
+    let settings = |t_end_s: f64| RunSettings {
+        t_end_s,
+        t_measure_from_s: 0.0,
+        sample_dt_s: t_end_s / 100.0,
+        max_output_points: 10,
+        rtol: 1e-9,
+        max_steps: 10_000_000,
+        windows: 1,
+    };
+    let start = InitialState::new(
+        vec![0.0; 2],
+        vec![0.0; 2],
+        vec![BallState { x_m: 0.0, y_m: 0.0, vx_m_s: v0, vy_m_s: 0.0, spin_rad_s: 0.0 }],
+    );
+    // the Hertz contact lasts ~37 µs at 0.05 m/s: stop 10 µs into it
+    let first = simulate(&sys, &Excitation::default(), &start, &settings(t_hit + 1e-5), &NoProgress, &NeverCancel)
+        .unwrap();
+    let mid = first.final_state;
+    let v_app = mid.contact_approach_speed_m_s[0].expect("stopped inside the contact");
+    assert!((v_app / v0 - 1.0).abs() < 1e-6, "δ̇⁻ = {v_app}");
+    assert!(mid.balls[0].vx_m_s > 0.0 && mid.balls[0].vx_m_s < v0, "still compressing: {}", mid.balls[0].vx_m_s);
+    let rest = settings(0.5 * t_hit);
+    let cont = simulate(&sys, &Excitation::default(), &mid, &rest, &NoProgress, &NeverCancel).unwrap();
+    let continued = -cont.final_state.balls[0].vx_m_s / v0;
+    assert!((continued / uninterrupted - 1.0).abs() < 1e-6, "{continued} vs {uninterrupted}");
+    // the counter-check: without the memory the rebound differs
+    let forgetful = InitialState { contact_approach_speed_m_s: Vec::new(), ..mid };
+    let out = simulate(&sys, &Excitation::default(), &forgetful, &rest, &NoProgress, &NeverCancel).unwrap();
+    let forgot = -out.final_state.balls[0].vx_m_s / v0;
+    assert!((forgot / uninterrupted - 1.0).abs() > 0.01, "{forgot} vs {uninterrupted}");
+}
+
+#[test]
+fn fast_tanh_matches_libm_within_its_stated_error() {
+    let mut worst: f64 = 0.0;
+    for k in -40_000..=40_000 {
+        let x = k as f64 * 5e-4 + 1e-7;
+        worst = worst.max((super::sim::tanh_fast(x) - x.tanh()).abs());
+    }
+    assert!(worst < 4e-16, "worst absolute error {worst:e}");
+    assert_eq!(super::sim::tanh_fast(25.0), 1.0);
+    assert_eq!(super::sim::tanh_fast(-25.0), -1.0);
+    assert_eq!(super::sim::tanh_fast(0.0), 0.0);
 }
