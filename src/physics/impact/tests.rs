@@ -233,8 +233,8 @@ fn a_run_continued_mid_contact_keeps_the_contact_memory() {
         vec![BallState { x_m: 0.0, y_m: 0.0, vx_m_s: v0, vy_m_s: 0.0, spin_rad_s: 0.0 }],
     );
     // the Hertz contact lasts ~37 µs at 0.05 m/s: stop 10 µs into it
-    let first = simulate(&sys, &Excitation::default(), &start, &settings(t_hit + 1e-5), &NoProgress, &NeverCancel)
-        .unwrap();
+    let first =
+        simulate(&sys, &Excitation::default(), &start, &settings(t_hit + 1e-5), &NoProgress, &NeverCancel).unwrap();
     let mid = first.final_state;
     let v_app = mid.contact_approach_speed_m_s[0].expect("stopped inside the contact");
     assert!((v_app / v0 - 1.0).abs() < 1e-6, "δ̇⁻ = {v_app}");
