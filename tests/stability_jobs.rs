@@ -91,3 +91,42 @@ fn safe_depth_rejects_bad_cutting_data_by_field() {
     assert!(sd.safe_depth_m > 0.0 && sd.safe_depth_m <= sd.limit_depth_m / 1.5 * (1.0 + 1e-12));
     assert!(sd.safe_depth_m >= sd.min_depth_m / 1.5 * (1.0 - 1e-12));
 }
+
+/// Issue 5, Done-when 2 (partly): a textbook multi-mode case — Altintas, *Manufacturing Automation*, 2nd ed. (2012),
+/// the two-DOF shaping example (p. 131): modes of 250 Hz (ζ 1.2 %, k 2.26e8 N/m) and 150 Hz (ζ 1.0 %,
+/// k 2.13e8 N/m) oriented at 30° and −45° from the force/chip direction, K_f = 1000 MPa. The book's oriented FRF is
+/// Φ = Σ cos²θ_j · H_j (our μ_j = cos(β − α_j) cos α_j with β = 0). Its printed critical depth and chatter frequency
+/// could not be consulted offline, so the reference is the book's formula evaluated here by brute force (1 mHz scan):
+/// a_lim,min = 7.185 mm at 252.98 Hz.
+#[test]
+fn textbook_two_mode_shaping_example_matches_the_oriented_frf_scan() {
+    let p = format!("{}/examples/textbook/stability_altintas_2dof_shaping.json", env!("CARGO_MANIFEST_DIR"));
+    let r = run(&serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap());
+    let modes = [(250.0, 2.26e8, 0.012, 30f64), (150.0, 2.13e8, 0.010, -45f64)];
+    let kf = 1.0e9;
+    let (mut best, mut f_best) = (f64::INFINITY, 0.0);
+    let mut f = 100.0;
+    while f < 300.0 {
+        let w = 2.0 * std::f64::consts::PI * f;
+        let re: f64 = modes
+            .iter()
+            .map(|&(fnat, k, z, th): &(f64, f64, f64, f64)| {
+                let wn = 2.0 * std::f64::consts::PI * fnat;
+                let (a, b) = (wn * wn - w * w, 2.0 * z * wn * w);
+                th.to_radians().cos().powi(2) * (wn * wn / k) * a / (a * a + b * b)
+            })
+            .sum();
+        if re < 0.0 && -1.0 / (2.0 * kf * re) < best {
+            best = -1.0 / (2.0 * kf * re);
+            f_best = f;
+        }
+        f += 1e-3;
+    }
+    let min = r["min_depth_m"].as_f64().unwrap();
+    let fc = r["min_depth_chatter_frequency_hz"].as_f64().unwrap();
+    assert!((min / best - 1.0).abs() < 1e-3, "{min} vs {best}");
+    assert!((fc / f_best - 1.0).abs() < 1e-3, "{fc} vs {f_best}");
+    assert!((min - 7.185e-3).abs() < 1e-6 && (fc - 252.98).abs() < 0.01, "{min} m at {fc} Hz");
+    let factors: Vec<f64> = r["directional_factors"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!((factors[0] - 0.75).abs() < 1e-12 && (factors[1] - 0.5).abs() < 1e-12, "{factors:?}");
+}
