@@ -314,8 +314,8 @@ fn doc_of(input: &str) -> Result<JobDocument, Failure> {
 }
 
 /// The uploaded files a stored job references (read before the computation leaves the async side).
-async fn files_of(shared: &Shared, input: &str) -> Result<UploadFiles, Failure> {
-    let refs = doc_of(input)?.file_refs();
+async fn files_of(shared: &Shared, doc: &JobDocument) -> Result<UploadFiles, Failure> {
+    let refs = doc.file_refs();
     if refs.is_empty() {
         return Ok(UploadFiles::default());
     }
@@ -325,9 +325,8 @@ async fn files_of(shared: &Shared, input: &str) -> Result<UploadFiles, Failure> 
 }
 
 /// Parse the stored canonical input back into a validated spec.
-fn spec_of(input: &str, files: &UploadFiles) -> Result<JobSpec, Failure> {
-    let doc = doc_of(input)?;
-    to_spec(&doc, files).map_err(|e| {
+fn spec_of(doc: &JobDocument, files: &UploadFiles) -> Result<JobSpec, Failure> {
+    to_spec(doc, files).map_err(|e| {
         Failure::Error(error_doc(
             "invalid_input",
             format!("{}: {}", e.pointer, e.reason),
@@ -381,14 +380,15 @@ async fn on_pool<T: Send + 'static>(
 
 /// Compute a claimed unit.
 async fn compute(shared: &Shared, claim: &Claim, running: &Arc<Running>) -> Result<StoredBlob, Failure> {
-    let input = claim.input.clone();
+    // the stored document is parsed once per unit: for its upload references here, into the spec on the pool
+    let doc = doc_of(&claim.input)?;
     let progress = UnitProgress(running.clone());
     let cancel = running.cancel.clone();
-    let files = files_of(shared, &input).await?;
+    let files = files_of(shared, &doc).await?;
     match claim.key {
         UnitKey::Job(_) => {
             on_pool(&shared.pool, move || {
-                let spec = spec_of(&input, &files)?;
+                let spec = spec_of(&doc, &files)?;
                 let out = jobs::run(&spec, &progress, &cancel).map_err(job_failure)?;
                 finite_json(&JobResultDoc::from(&out))
             })
@@ -396,7 +396,7 @@ async fn compute(shared: &Shared, claim: &Claim, running: &Arc<Running>) -> Resu
         }
         UnitKey::Part(_, index) => {
             on_pool(&shared.pool, move || {
-                let spec = spec_of(&input, &files)?;
+                let spec = spec_of(&doc, &files)?;
                 let index = usize::try_from(index).unwrap_or(usize::MAX);
                 let out = jobs::run_part(&spec, index, &progress, &cancel).map_err(job_failure)?;
                 finite_json(&PartResultDoc::from(&out))
@@ -412,7 +412,7 @@ async fn compute(shared: &Shared, claim: &Claim, running: &Arc<Running>) -> Resu
                 if cancel.is_cancelled() {
                     return Err(Failure::Cancelled);
                 }
-                let spec = spec_of(&input, &files)?;
+                let spec = spec_of(&doc, &files)?;
                 if blobs.len() as u64 != expected {
                     return Err(Failure::Error(error_doc(
                         "internal",

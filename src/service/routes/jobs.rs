@@ -229,6 +229,16 @@ pub async fn cancel(State(s): State<AppState>, JobId(id): JobId) -> Result<Respo
     params(("id" = Uuid, Path, description = "Job id")),
     responses((status = 200, description = "The result document", body = JobResultDoc), ResultProblems))]
 pub async fn result(State(s): State<AppState>, JobId(id): JobId) -> Result<Response, ApiError> {
+    let (_, json) = stored_result(&s, id).await?;
+    let mut resp = (StatusCode::OK, json).into_response();
+    resp.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    Ok(resp)
+}
+
+/// The stored result document of a job that succeeded (its row, and the decoded JSON bytes); 404 for an unknown job,
+/// 409 naming the status for one that has not succeeded. The one place that reads results back (the result and
+/// plot routes, the safe-depth cache).
+pub(crate) async fn stored_result(s: &AppState, id: Uuid) -> Result<(JobRow, Vec<u8>), ApiError> {
     let row = s.store.get(id).await?.ok_or_else(|| ApiError::NotFound(format!("job {id}")))?;
     let status = row.status_kind()?;
     if status != JobStatusKind::Succeeded {
@@ -240,10 +250,15 @@ pub async fn result(State(s): State<AppState>, JobId(id): JobId) -> Result<Respo
         return Err(ApiError::Conflict(format!("job {id} {why} (status {})", status.as_str())));
     }
     let blob = s.store.result(id).await?.ok_or_else(|| ApiError::Internal(format!("job {id}: result missing")))?;
-    let json = blob.decode()?;
-    let mut resp = (StatusCode::OK, json).into_response();
-    resp.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
-    Ok(resp)
+    Ok((row, blob.decode()?))
+}
+
+/// [`stored_result`] parsed as JSON.
+pub(crate) async fn stored_result_value(s: &AppState, id: Uuid) -> Result<(JobRow, serde_json::Value), ApiError> {
+    let (row, bytes) = stored_result(s, id).await?;
+    let json = serde_json::from_slice(&bytes)
+        .map_err(|e| ApiError::Internal(format!("job {id}: stored result unreadable: {e}")))?;
+    Ok((row, json))
 }
 
 /// One plot of a succeeded job's result, as an SVG image.
@@ -268,14 +283,7 @@ pub async fn plot(
     {
         return Err(ApiError::bad_parameter("name", format!("a plot name is [a-z0-9_]{{1,64}}, got {name:?}")));
     }
-    let row = s.store.get(id).await?.ok_or_else(|| ApiError::NotFound(format!("job {id}")))?;
-    let status = row.status_kind()?;
-    if status != JobStatusKind::Succeeded {
-        return Err(ApiError::Conflict(format!("job {id} has no result (status {})", status.as_str())));
-    }
-    let blob = s.store.result(id).await?.ok_or_else(|| ApiError::Internal(format!("job {id}: result missing")))?;
-    let json: serde_json::Value = serde_json::from_slice(&blob.decode()?)
-        .map_err(|e| ApiError::Internal(format!("job {id}: stored result unreadable: {e}")))?;
+    let (row, json) = stored_result_value(&s, id).await?;
     let plots = json.get("plots").and_then(serde_json::Value::as_object);
     let Some(svg) = plots.and_then(|p| p.get(&name)).and_then(serde_json::Value::as_str) else {
         let have: Vec<&str> = plots.map(|p| p.keys().map(String::as_str).collect()).unwrap_or_default();

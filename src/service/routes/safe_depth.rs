@@ -25,7 +25,7 @@ use crate::service::extract::JsonBody;
 use crate::service::finite::first_non_finite;
 use crate::service::openapi::problems;
 use crate::service::problem::ApiError;
-use crate::service::routes::jobs::submit_document;
+use crate::service::routes::jobs::{stored_result_value, submit_document};
 use crate::service::routes::modal::on_sync_pool;
 use crate::service::state::AppState;
 
@@ -122,10 +122,7 @@ fn pending(job: JobStatusDoc) -> Response {
 
 /// ζ_eq of a succeeded sweep job, from its stored result (`peak.zeta_eq`).
 async fn cached_zeta_eq(s: &AppState, job: &JobStatusDoc) -> Result<f64, ApiError> {
-    let blob =
-        s.store.result(job.id).await?.ok_or_else(|| ApiError::Internal(format!("job {}: result missing", job.id)))?;
-    let json: serde_json::Value = serde_json::from_slice(&blob.decode()?)
-        .map_err(|e| ApiError::Internal(format!("job {}: stored result unreadable: {e}", job.id)))?;
+    let (_, json) = stored_result_value(s, job.id).await?;
     let z = json
         .pointer("/peak/zeta_eq")
         .and_then(serde_json::Value::as_f64)
