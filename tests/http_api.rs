@@ -184,6 +184,14 @@ fn bad_inputs(finished_id: &str, queued_id: &str) -> Vec<Bad> {
             path: "/v1/modal".into(),
             ..b("sync modal invalid", job_with(|d| d["modes"] = json!(0)), 422, Some("/modes"))
         },
+        // serde would take `[]` as a model block with every default (schemathesis ST201)
+        b("array for an object", job_with(|d| d["model"] = json!([])), 422, Some("/model")),
+        b(
+            "array for a nested object",
+            job_with(|d| d["model"] = json!({"tip_mass": [0.0, 0.01]})),
+            422,
+            Some("/model/tip_mass"),
+        ),
     ]
 }
 

@@ -11,6 +11,7 @@ use axum::body::Bytes;
 use axum::extract::{FromRequest, FromRequestParts, Request};
 use axum::http::header;
 use axum::http::request::Parts;
+use serde::Serialize;
 use serde::de::DeserializeOwned;
 use uuid::Uuid;
 
@@ -25,7 +26,7 @@ fn is_json(content_type: &str) -> bool {
     essence == "application/json" || (essence.starts_with("application/") && essence.ends_with("+json"))
 }
 
-impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
+impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for JsonBody<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
@@ -50,7 +51,43 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for JsonBody<T> {
 pub struct BodyLimit(pub usize);
 
 /// Parse a JSON document, classifying errors as malformed JSON (400) or a wrong shape (422 with a pointer).
-pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+pub fn parse_json<T: DeserializeOwned + Serialize>(bytes: &[u8]) -> Result<T, ApiError> {
+    let value: T = parse_json_shape(bytes)?;
+    reject_arrays_for_objects(bytes, &value)?;
+    Ok(value)
+}
+
+/// serde's derived `Deserialize` also accepts a JSON *array* for a struct (fields by position: `"model": []` is a
+/// model block with every default), which the schema forbids. No serde attribute turns that off, so the parsed
+/// document is serialized back and compared with the input: wherever the input has an array and the document an
+/// object, the request is refused naming that pointer. (Found by schemathesis, ST201.)
+fn reject_arrays_for_objects<T: Serialize>(bytes: &[u8], value: &T) -> Result<(), ApiError> {
+    let (Ok(input), Ok(parsed)) = (serde_json::from_slice::<serde_json::Value>(bytes), serde_json::to_value(value))
+    else {
+        return Ok(());
+    };
+    match array_for_object(&input, &parsed, String::new()) {
+        Some(pointer) => Err(ApiError::invalid_field(pointer, "expected an object, got an array")),
+        None => Ok(()),
+    }
+}
+
+fn array_for_object(input: &serde_json::Value, parsed: &serde_json::Value, at: String) -> Option<String> {
+    use serde_json::Value;
+    match (input, parsed) {
+        (Value::Array(_), Value::Object(_)) => Some(at),
+        (Value::Array(a), Value::Array(b)) => {
+            a.iter().zip(b).enumerate().find_map(|(i, (x, y))| array_for_object(x, y, format!("{at}/{i}")))
+        }
+        (Value::Object(a), Value::Object(b)) => a.iter().find_map(|(k, x)| {
+            let key = k.replace('~', "~0").replace('/', "~1");
+            b.get(k).and_then(|y| array_for_object(x, y, format!("{at}/{key}")))
+        }),
+        _ => None,
+    }
+}
+
+fn parse_json_shape<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     // syntax first (whole body, trailing characters included), so that broken JSON is a 400 whatever its shape
     serde_json::from_slice::<serde::de::IgnoredAny>(bytes).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
     let mut de = serde_json::Deserializer::from_slice(bytes);

@@ -35,8 +35,8 @@ base=$(sed -n 's/^boresim listening on //p' "$out/server.stdout")
 echo "== schemathesis against $base (server log: $out/server.log)"
 
 # tests/schemathesis/baseline.json holds accepted known findings (each documented in README, "schemathesis"):
-# today one, ST201 on POST /v1/jobs: serde also accepts a JSON array for a struct whose fields all have defaults
-# (`"simulation": []`), which the schema forbids; the fix belongs to the DTOs. Regenerate with BASELINE_UPDATE=1.
+# today none (the one it held, ST201 — serde taking a JSON array for a struct — is fixed in service::extract).
+# Regenerate with BASELINE_UPDATE=1.
 # Two checks are excluded, by design of the API:
 # * positive_data_acceptance: physically invalid values (a bore wider than the bar, k <= 0, …) are valid
 #   JSON-Schema values that the API must reject with 422; JSON Schema cannot express the physics.
