@@ -51,25 +51,39 @@ impl<S: Send + Sync, T: DeserializeOwned + Serialize> FromRequest<S> for JsonBod
 pub struct BodyLimit(pub usize);
 
 /// Parse a JSON document, classifying errors as malformed JSON (400) or a wrong shape (422 with a pointer).
+///
+/// The body is read once as a `serde_json::Value` (the syntax check: broken JSON, trailing characters included, is
+/// a 400 whatever its shape), which then also serves the pointer search and the array check below, and once into
+/// `T` (through `serde_path_to_error`, for the failing field's path).
 pub fn parse_json<T: DeserializeOwned + Serialize>(bytes: &[u8]) -> Result<T, ApiError> {
-    let value: T = parse_json_shape(bytes)?;
-    reject_arrays_for_objects(bytes, &value)?;
-    Ok(value)
-}
-
-/// serde's derived `Deserialize` also accepts a JSON *array* for a struct (fields by position: `"model": []` is a
-/// model block with every default), which the schema forbids. No serde attribute turns that off, so the parsed
-/// document is serialized back and compared with the input: wherever the input has an array and the document an
-/// object, the request is refused naming that pointer. (Found by schemathesis, ST201.)
-fn reject_arrays_for_objects<T: Serialize>(bytes: &[u8], value: &T) -> Result<(), ApiError> {
-    let (Ok(input), Ok(parsed)) = (serde_json::from_slice::<serde_json::Value>(bytes), serde_json::to_value(value))
-    else {
-        return Ok(());
-    };
-    match array_for_object(&input, &parsed, String::new()) {
-        Some(pointer) => Err(ApiError::invalid_field(pointer, "expected an object, got an array")),
-        None => Ok(()),
+    let input: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let mut pointer = pointer_of_path(e.path());
+        let inner = e.into_inner();
+        match inner.classify() {
+            serde_json::error::Category::Data => {
+                let reason = data_reason(&inner);
+                if pointer.is_empty() {
+                    // internally tagged enums (`kind`) buffer their content, so serde loses the path inside them
+                    pointer = super::locate::locate(&input, &reason).unwrap_or_default();
+                }
+                ApiError::invalid_field(pointer, reason)
+            }
+            _ => ApiError::MalformedJson(inner.to_string()),
+        }
+    })?;
+    de.end().map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+    // serde's derived `Deserialize` also accepts a JSON *array* for a struct (fields by position: `"model": []` is
+    // a model block with every default), which the schema forbids. No serde attribute turns that off, so the parsed
+    // document is serialized back and compared with the input: wherever the input has an array and the document an
+    // object, the request is refused naming that pointer. (Found by schemathesis, ST201.)
+    if let Ok(parsed) = serde_json::to_value(&value)
+        && let Some(pointer) = array_for_object(&input, &parsed, String::new())
+    {
+        return Err(ApiError::invalid_field(pointer, "expected an object, got an array"));
     }
+    Ok(value)
 }
 
 fn array_for_object(input: &serde_json::Value, parsed: &serde_json::Value, at: String) -> Option<String> {
@@ -85,31 +99,6 @@ fn array_for_object(input: &serde_json::Value, parsed: &serde_json::Value, at: S
         }),
         _ => None,
     }
-}
-
-fn parse_json_shape<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    // syntax first (whole body, trailing characters included), so that broken JSON is a 400 whatever its shape
-    serde_json::from_slice::<serde::de::IgnoredAny>(bytes).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
-    let mut de = serde_json::Deserializer::from_slice(bytes);
-    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let mut pointer = pointer_of_path(e.path());
-        let inner = e.into_inner();
-        match inner.classify() {
-            serde_json::error::Category::Data => {
-                let reason = data_reason(&inner);
-                if pointer.is_empty() {
-                    // internally tagged enums (`kind`) buffer their content, so serde loses the path inside them
-                    if let Ok(v) = serde_json::from_slice::<serde_json::Value>(bytes) {
-                        pointer = super::locate::locate(&v, &reason).unwrap_or_default();
-                    }
-                }
-                ApiError::invalid_field(pointer, reason)
-            }
-            _ => ApiError::MalformedJson(inner.to_string()),
-        }
-    })?;
-    de.end().map_err(|e| ApiError::MalformedJson(e.to_string()))?;
-    Ok(value)
 }
 
 /// serde's message without its " at line 1 column 42" suffix (the pointer says where).

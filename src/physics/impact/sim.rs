@@ -327,13 +327,8 @@ pub fn simulate(
     for j in 0..nb {
         let (g, _) = sim.gap_at(j, 0.0, &sim.q, &sim.qd);
         if g >= 0.0 {
-            sim.open_contact(j, false);
-            if let Some(Some(v)) = init.contact_approach_speed_m_s.get(j)
-                && v.is_finite()
-                && let Some(c) = sim.contact[j].as_mut()
-            {
-                c.approach_speed = v.max(sys.approach_speed_floor_m_s);
-            }
+            let carried = init.contact_approach_speed_m_s.get(j).copied().flatten().filter(|v| v.is_finite());
+            sim.open_contact(j, false, carried);
         }
     }
     let e0 = sim.energy();
@@ -452,8 +447,9 @@ impl Sim<'_> {
     }
 
     /// Record the onset of ball j at the current time (state already at `self.t`); `impact` is false for a ball
-    /// that merely starts the run in contact (not counted in the statistics).
-    fn open_contact(&mut self, j: usize, impact: bool) {
+    /// that merely starts the run in contact (not counted in the statistics). `carried`: the approach speed of a
+    /// contact continued from an earlier run (else the current normal speed is the onset's).
+    fn open_contact(&mut self, j: usize, impact: bool, carried: Option<f64>) {
         let g = self.sys.gravity_m_s2;
         let b = ballistic(&self.balls[j], g, self.t - self.t_ball[j]);
         self.balls[j] = b;
@@ -480,10 +476,11 @@ impl Sim<'_> {
         if impact && speed < floor {
             acc.floored += 1;
         }
-        self.contact[j] = Some(Contact { approach_speed: speed.max(floor) });
+        let approach = carried.unwrap_or(speed).max(floor);
+        self.contact[j] = Some(Contact { approach_speed: approach });
         // initial contact step: a tenth of a percent of the Hertz contact time estimate 3.2 (m/K)^0.4 v^-0.2
         let m = self.sys.balls[j].mass_kg;
-        let tc = 3.2 * (m / self.sys.hertz_constant).powf(0.4) * speed.max(floor).powf(-0.2);
+        let tc = 3.2 * (m / self.sys.hertz_constant).powf(0.4) * approach.powf(-0.2);
         self.h_contact = if self.h_contact > 0.0 { self.h_contact.min(tc / 50.0) } else { tc / 50.0 };
     }
 
@@ -510,7 +507,7 @@ impl Sim<'_> {
             let (g, gd) = self.gap_at(j, t0, &self.q, &self.qd);
             if g >= 0.0 && gd > 0.0 {
                 // touching and approaching already (e.g. right after another ball's release)
-                self.open_contact(j, true);
+                self.open_contact(j, true, None);
                 return Ok(());
             }
             ga[j] = g;
@@ -587,7 +584,7 @@ impl Sim<'_> {
             if let Some((t, j)) = first {
                 self.t = t;
                 self.bar.eval(self.exc, t, &mut self.q, &mut self.qd);
-                self.open_contact(j, true);
+                self.open_contact(j, true, None);
                 return Ok(());
             }
             if tb >= t_stop {
@@ -800,7 +797,7 @@ impl Sim<'_> {
                 if release {
                     self.close_contact(j);
                 } else {
-                    self.open_contact(j, true);
+                    self.open_contact(j, true, None);
                 }
                 self.stats.rhs_evaluations = self.stepper.evaluations;
                 return Ok(());
