@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 fn main() {
     let default = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/thesis/parametric_map_ld7_gap_force.json");
-    let path = std::env::var("BORESIM_MAP_DOC").unwrap_or_else(|_| default.to_owned());
+    let path = std::env::var("BORESIM_MAP_DOC").ok().filter(|p| !p.is_empty()).unwrap_or_else(|| default.to_owned());
     let doc: JobDocument =
         serde_json::from_str(&std::fs::read_to_string(&path).expect("map document")).expect("document");
     println!("document: {path}");
