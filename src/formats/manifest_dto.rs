@@ -23,7 +23,10 @@ use serde_json::Value;
 
 use super::units::{parse_quantity, parse_unit};
 use super::{ChannelSpec, ColumnRef, FormatError, FormatKind};
-use crate::physics::signal::{AnalysisKind, AnalysisOptions, ExponentialWindow, RecordingMeta, SpectrumWindow};
+use crate::physics::signal::{
+    AnalysisKind, AnalysisOptions, ExponentialWindow, FilterChannels, FilterKind, Lowpass, MeasurementChain,
+    RecordingMeta, SpectrumWindow,
+};
 
 /// Top level of the manifest JSON.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -60,6 +63,88 @@ pub struct RecordingDto {
     pub impact_from_tip_m: Option<f64>,
     #[serde(default)]
     pub notes: Option<String>,
+    /// The measurement chain as far as it is known: `{"lowpass": {"corner_hz", "order", "type":
+    /// "butterworth"|"bessel", "channels": "both"|"response"|"force"}, "sensor_mass_kg"}`.
+    #[serde(default)]
+    pub chain: Option<Value>,
+}
+
+/// A declared measurement chain.
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ChainDto {
+    #[serde(default)]
+    pub lowpass: Option<LowpassDto>,
+    /// Mass of the sensor [kg] (the model carries it at the sensor position).
+    #[serde(default)]
+    pub sensor_mass_kg: Option<f64>,
+}
+
+/// A declared analog low-pass filter.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LowpassDto {
+    /// −3 dB corner [Hz].
+    pub corner_hz: f64,
+    /// Filter order (1…10).
+    pub order: u32,
+    /// `butterworth` (default) or `bessel`.
+    #[serde(default, rename = "type")]
+    pub kind: Option<String>,
+    /// `both` (default: H1 is unaffected), `response` or `force`.
+    #[serde(default)]
+    pub channels: Option<String>,
+}
+
+impl ChainDto {
+    /// Validates into the domain chain; `p` is the chain's pointer.
+    pub fn to_chain(&self, p: &str) -> Result<MeasurementChain, FormatError> {
+        let lowpass = match &self.lowpass {
+            None => None,
+            Some(l) => {
+                let kind = match l.kind.as_deref().unwrap_or("butterworth") {
+                    "butterworth" => FilterKind::Butterworth,
+                    "bessel" => FilterKind::Bessel,
+                    other => {
+                        return Err(err(
+                            format!("{p}/lowpass/type"),
+                            format!("unknown filter type '{other}' (butterworth, bessel)"),
+                        ));
+                    }
+                };
+                let channels = match l.channels.as_deref().unwrap_or("both") {
+                    "both" => FilterChannels::Both,
+                    "response" => FilterChannels::Response,
+                    "force" => FilterChannels::Force,
+                    other => {
+                        return Err(err(
+                            format!("{p}/lowpass/channels"),
+                            format!("unknown channel set '{other}' (both, response, force)"),
+                        ));
+                    }
+                };
+                if !(l.corner_hz.is_finite() && l.corner_hz > 0.0) {
+                    return Err(err(
+                        format!("{p}/lowpass/corner_hz"),
+                        format!("{} must be finite and > 0", l.corner_hz),
+                    ));
+                }
+                if !(1..=10).contains(&l.order) {
+                    return Err(err(format!("{p}/lowpass/order"), format!("{} must be 1…10", l.order)));
+                }
+                Some(
+                    Lowpass::new(l.corner_hz, l.order, kind, channels)
+                        .map_err(|e| err(format!("{p}/lowpass"), e.to_string()))?,
+                )
+            }
+        };
+        if let Some(m) = self.sensor_mass_kg
+            && !(m.is_finite() && m >= 0.0)
+        {
+            return Err(err(format!("{p}/sensor_mass_kg"), format!("{m} must be finite and >= 0")));
+        }
+        Ok(MeasurementChain { lowpass, sensor_mass_kg: self.sensor_mass_kg.filter(|m| *m > 0.0) })
+    }
 }
 
 /// One channel mapping.
@@ -101,6 +186,8 @@ pub struct OptionsDto {
     pub max_plot_points: Option<usize>,
     pub significance_level: Option<f64>,
     pub cycles_per_window: Option<f64>,
+    /// Probability that pure noise yields a mode in one impact record (default 1e-3).
+    pub false_alarm_rate: Option<f64>,
 }
 
 /// A validated recording entry.
@@ -232,6 +319,12 @@ impl RecordingDto {
                 sensor_from_tip_m: non_negative(self.sensor_from_tip_m, format!("{p}/sensor_from_tip_m"))?,
                 impact_from_tip_m: non_negative(self.impact_from_tip_m, format!("{p}/impact_from_tip_m"))?,
                 notes: self.notes.clone().unwrap_or_default(),
+                chain: match &self.chain {
+                    None => MeasurementChain::default(),
+                    Some(v) => {
+                        from_value::<ChainDto>(v.clone(), &format!("{p}/chain"))?.to_chain(&format!("{p}/chain"))?
+                    }
+                },
             },
         })
     }
@@ -335,6 +428,9 @@ impl OptionsDto {
         }
         if let Some(v) = positive(self.cycles_per_window, "/options/cycles_per_window".into())? {
             o.amplitude_dependence.cycles_per_window = v;
+        }
+        if let Some(v) = fraction(self.false_alarm_rate, "/options/false_alarm_rate".into())? {
+            o.false_alarm_rate = v;
         }
         Ok(o)
     }

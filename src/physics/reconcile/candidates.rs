@@ -70,6 +70,8 @@ pub struct CandidateContext {
     pub sensor_max_from_tip_m: f64,
     pub has_amplitude_features: bool,
     pub has_damping_windows: bool,
+    /// Some configuration has two or more records (e.g. a soft repeat hit).
+    pub has_repeat_configurations: bool,
     pub damping_fitted: bool,
     /// Mean measured damping ratio.
     pub mean_damping: f64,
@@ -77,6 +79,53 @@ pub struct CandidateContext {
     pub max_window_displacement_m: f64,
     /// Frequencies of the baseline's worst-fitting measured modes (seeds for the base-mode search).
     pub suspicious_hz: Vec<f64>,
+}
+
+/// The form of amplitude-dependent damping, as an addition to a mode's viscous ζ₀ at displacement amplitude X (at the
+/// sensor): micro-slip that grows with amplitude, or dry (Coulomb) friction that loses a constant amplitude per cycle
+/// (its equivalent viscous ratio falls as 1/X, and a decay ends in finite time).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Friction {
+    /// ζ = ζ₀ + γ·X, γ [1/m].
+    Linear { gain_per_m: f64 },
+    /// ζ = ζ₀ + c/X, c [m] (the amplitude lost per cycle is 2πc).
+    Coulomb { amplitude_m: f64 },
+}
+
+impl Friction {
+    /// The friction term at displacement amplitude `x_m`.
+    pub fn at(&self, x_m: f64) -> f64 {
+        match *self {
+            Friction::Linear { gain_per_m } => gain_per_m * x_m,
+            Friction::Coulomb { amplitude_m } => amplitude_m / x_m.max(1e-300),
+        }
+    }
+
+    /// The equivalent viscous damping ratio of a whole decay from initial amplitude `x0_m` (the ratio with the same
+    /// ∫X dt, which sets the FRF peak): micro-slip γX₀ / ln(1 + γX₀/ζ₀); Coulomb ζ₀X₀ / (X₀ − (c/ζ₀) ln(1 + ζ₀X₀/c)).
+    pub fn effective(&self, zeta0: f64, x0_m: f64) -> f64 {
+        match *self {
+            Friction::Linear { gain_per_m } => {
+                let g = gain_per_m * x0_m;
+                if !(g.is_finite() && g > 1e-9 * zeta0) {
+                    return zeta0;
+                }
+                g / (1.0 + g / zeta0).ln()
+            }
+            Friction::Coulomb { amplitude_m: c } => {
+                if !(c.is_finite() && c > 0.0 && x0_m > 0.0) {
+                    return zeta0;
+                }
+                let u = zeta0 * x0_m / c;
+                if u < 1e-6 {
+                    // pure Coulomb limit: ζ_eff = 2c/X₀ (first-order correction in u)
+                    return 2.0 * c / x0_m * (1.0 + u / 3.0);
+                }
+                let den = x0_m - (c / zeta0) * u.ln_1p();
+                if den <= 0.0 { 2.0 * c / x0_m } else { zeta0 * x0_m / den }
+            }
+        }
+    }
 }
 
 /// The extension a candidate (or a pair) makes to the baseline; `None`/`false` = not extended.
@@ -93,8 +142,8 @@ pub struct Extension {
     pub mouth_spring_n_m_rad: Option<f64>,
     /// Base (machine) mode: frequency [Hz], mass [kg], damping ratio.
     pub base: Option<(f64, f64, f64)>,
-    /// Friction gain γ [1/m].
-    pub friction_per_m: Option<f64>,
+    /// Amplitude-dependent (friction) damping and its form.
+    pub friction: Option<Friction>,
     /// Cavity inner diameter [m] and ball fill fraction, with the fixed geometry.
     pub cavity: Option<(f64, f64, CavityGeometry)>,
     pub sensor_resonance_hz: Option<f64>,
@@ -295,9 +344,9 @@ impl Candidate {
                 v
             }
             Candidate::AmplitudeDependentDamping => {
-                if !(c.damping_fitted && c.has_damping_windows) {
-                    return Err("needs damping measured over time windows of recordings and modal_damping declared \
-                                uncertain"
+                if !(c.damping_fitted && (c.has_damping_windows || c.has_repeat_configurations)) {
+                    return Err("needs modal damping declared uncertain and damping measured over time windows of a \
+                                decay or at two hit levels of one configuration"
                         .into());
                 }
                 let g = c.mean_damping / c.max_window_displacement_m;
@@ -369,9 +418,31 @@ impl Candidate {
         })
     }
 
+    /// The alternative parametrisations (forms) of this candidate that are fitted in turn, the best kept: friction as
+    /// micro-slip (ζ₀ + γX) and as dry Coulomb friction (ζ₀ + c/X); one form for the others.
+    pub fn forms(&self, c: &CandidateContext) -> Result<Vec<Vec<ParamDef>>, String> {
+        let first = self.parameters(c)?;
+        if *self != Candidate::AmplitudeDependentDamping {
+            return Ok(vec![first]);
+        }
+        let x = c.max_window_displacement_m;
+        let z = c.mean_damping;
+        let coulomb = vec![ParamDef {
+            name: "coulomb_amplitude_m",
+            unit: "m",
+            min: 1e-4 * z * x,
+            max: 3.0 * z * x,
+            scale: Scale::Log,
+            starts: log_starts(1e-4 * z * x, 3.0 * z * x, 5),
+            null: 1e-4 * z * x,
+        }];
+        Ok(vec![first, coulomb])
+    }
+
     /// Add this candidate's physics with parameter `values` (in the order of [`Candidate::parameters`]) to `ext`.
-    pub fn extend(&self, ext: &mut Extension, values: &[f64], cavity: CavityGeometry) {
+    pub fn extend(&self, ext: &mut Extension, params: &[ParamDef], values: &[f64], cavity: CavityGeometry) {
         let v = |i: usize| values.get(i).copied().unwrap_or(0.0);
+        let form = params.first().map(|p| p.name);
         match self {
             Candidate::Timoshenko => ext.timoshenko = true,
             Candidate::TipMass => ext.tip_mass = Some((v(0), v(1))),
@@ -381,16 +452,67 @@ impl Candidate {
             Candidate::MachineBaseMode => {
                 ext.base = Some((v(0), v(1), if values.len() > 2 { v(2) } else { 0.02 }));
             }
-            Candidate::AmplitudeDependentDamping => ext.friction_per_m = Some(v(0)),
+            Candidate::AmplitudeDependentDamping => {
+                ext.friction = Some(if form == Some("coulomb_amplitude_m") {
+                    Friction::Coulomb { amplitude_m: v(0) }
+                } else {
+                    Friction::Linear { gain_per_m: v(0) }
+                })
+            }
             Candidate::HollowWithBalls => ext.cavity = Some((v(0), v(1), cavity)),
             Candidate::SensorResonance => ext.sensor_resonance_hz = Some(v(0)),
             Candidate::AntiAliasFilter => ext.anti_alias_hz = Some(v(0)),
         }
     }
 
-    /// The fitted physics in plain words.
-    pub fn explain(&self, values: &[f64]) -> String {
+    /// Why the fitted values are not a physical explanation for this bar (empty: plausible): a parameter pinned to a
+    /// search bound (other than the value at which the effect vanishes, or a physical limit such as an empty or full
+    /// cavity), or values no real set-up has (a bore wider than 60 % of the diameter, a base mass over 100 bars).
+    pub fn implausible(
+        &self,
+        params: &[ParamDef],
+        values: &[f64],
+        at_bound: &[bool],
+        c: &CandidateContext,
+    ) -> Vec<String> {
+        let mut why = Vec::new();
+        for (k, p) in params.iter().enumerate() {
+            let v = values.get(k).copied().unwrap_or(f64::NAN);
+            let pinned = at_bound.get(k).copied().unwrap_or(false);
+            let natural = (v - p.null).abs() <= 1e-3 * (p.max - p.min).abs()
+                || matches!(p.name, "ball_fill" | "rotary_inertia_kg_m2");
+            if pinned && !natural {
+                why.push(format!("{}.{} = {v:.4e} {} sits on its search bound", self.name(), p.name, p.unit));
+            }
+        }
         let v = |i: usize| values.get(i).copied().unwrap_or(f64::NAN);
+        match self {
+            Candidate::HollowWithBalls if v(0) > 0.6 * c.diameter_m => why.push(format!(
+                "a bore of Ø{:.2} mm is wider than 60 % of the bar's Ø{:.1} mm",
+                1e3 * v(0),
+                1e3 * c.diameter_m
+            )),
+            Candidate::MachineBaseMode if v(1) > 100.0 * c.bar_mass_max_kg => why.push(format!(
+                "a base mass of {:.3} kg is {:.0} times the bar's mass: an uncoupled extra mode, not a mode of the \
+                 bar's support",
+                v(1),
+                v(1) / c.bar_mass_max_kg
+            )),
+            Candidate::TipMass if v(0) > 0.5 * c.bar_mass_max_kg => {
+                why.push(format!("a tip mass of {:.1} g is over half the bar's mass", 1e3 * v(0)))
+            }
+            Candidate::SensorMass if v(0) > 0.25 * c.bar_mass_max_kg => {
+                why.push(format!("a sensor of {:.1} g is over a quarter of the bar's mass", 1e3 * v(0)))
+            }
+            _ => {}
+        }
+        why
+    }
+
+    /// The fitted physics in plain words.
+    pub fn explain(&self, params: &[ParamDef], values: &[f64]) -> String {
+        let v = |i: usize| values.get(i).copied().unwrap_or(f64::NAN);
+        let form = params.first().map(|p| p.name);
         match self {
             Candidate::Timoshenko => "the bar deforms in shear and has rotary inertia (Timoshenko beam)".into(),
             Candidate::TipMass => {
@@ -413,10 +535,21 @@ impl Candidate {
                 v(0),
                 if values.len() > 2 { format!(", damping {:.4}", v(2)) } else { String::new() }
             ),
-            Candidate::AmplitudeDependentDamping => format!(
-                "friction damping: ζ rises by {:.3e} per µm of the mode's displacement amplitude at the sensor",
-                1e-6 * v(0)
-            ),
+            Candidate::AmplitudeDependentDamping => {
+                if form == Some("coulomb_amplitude_m") {
+                    format!(
+                        "dry (Coulomb) friction: each cycle loses a constant {:.3} nm of the mode's amplitude at the \
+                         sensor (ζ = ζ₀ + c/X, c = {:.3e} m): damping rises as the vibration dies out",
+                        2e9 * std::f64::consts::PI * v(0),
+                        v(0)
+                    )
+                } else {
+                    format!(
+                        "friction damping: ζ rises by {:.3e} per µm of the mode's displacement amplitude at the sensor",
+                        1e-6 * v(0)
+                    )
+                }
+            }
             Candidate::HollowWithBalls => format!(
                 "the bar is bored to Ø{:.2} mm and carries balls filling {:.0} % of the cavity's mass",
                 1e3 * v(0),

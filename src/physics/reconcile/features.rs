@@ -14,7 +14,6 @@
 //! the slope) because neighbouring windows share noise. The baseline predicts b = 0: a trend is a residual over
 //! *time* (early vs late in the decay).
 
-use super::ReconcileError;
 use super::problem::{ReconcileOptions, RecordInput, RecordSource};
 use crate::physics::signal::{RecordingAnalysis, analyze_recording};
 
@@ -37,8 +36,10 @@ pub struct MeasuredMode {
     /// Best damping ratio and its standard uncertainty.
     pub damping: Option<(f64, f64)>,
     pub windows: Vec<DampingWindow>,
-    /// |H| at the receptance peak [m/N] (impact or FRF records).
+    /// |H| at the receptance peak [m/N] (FRF records; impact records carry the modal constant instead).
     pub peak_receptance_m_n: Option<f64>,
+    /// |r| of the fitted modal constant [1/kg] and its relative standard uncertainty (impact records).
+    pub modal_constant: Option<(f64, f64)>,
 }
 
 /// Everything measured in one record.
@@ -68,6 +69,17 @@ impl RecordFeatures {
             im -= v * (w * t).sin() * dt;
         }
         Some(re.hypot(im))
+    }
+
+    /// An empty feature record (a hypothetical record that is only predicted, never measured).
+    pub fn empty() -> Self {
+        RecordFeatures {
+            modes: Vec::new(),
+            response_order: 2,
+            analysis: None,
+            rejected_peaks_hz: Vec::new(),
+            force_pulse: None,
+        }
     }
 }
 
@@ -102,8 +114,30 @@ fn force_pulse(recording: &crate::physics::signal::Recording) -> Option<(Vec<f64
     Some(((a..=b).map(|i| f[i] - baseline).collect(), 1.0 / ts.sample_rate_hz))
 }
 
-/// Analyse one record.
-pub fn measure(record: &RecordInput, index: usize) -> Result<RecordFeatures, ReconcileError> {
+/// Why a record cannot be used (it is skipped and reported, the reconciliation goes on with the others).
+pub fn unusable_reason(analysis: &RecordingAnalysis) -> Option<String> {
+    use crate::physics::signal::{Quantity, WarningCode};
+    let _ = Quantity::Force;
+    for w in &analysis.warnings {
+        match w.code {
+            WarningCode::DoubleHit => {
+                return Some(format!("double hit: {} (the excitation is not one clean pulse)", w.message));
+            }
+            WarningCode::Clipping if analysis.kind == crate::physics::signal::AnalysisKind::Impact => {
+                return Some(format!(
+                    "saturated channel{}: {}",
+                    w.channel.as_deref().map(|c| format!(" '{c}'")).unwrap_or_default(),
+                    w.message
+                ));
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// Analyse one record. `Err` is the reason the record is unusable.
+pub fn measure(record: &RecordInput) -> Result<RecordFeatures, String> {
     match &record.source {
         RecordSource::Derived(modes) => Ok(RecordFeatures {
             modes: modes
@@ -114,6 +148,7 @@ pub fn measure(record: &RecordInput, index: usize) -> Result<RecordFeatures, Rec
                     damping: m.damping,
                     windows: Vec::new(),
                     peak_receptance_m_n: None,
+                    modal_constant: None,
                 })
                 .collect(),
             response_order: 0,
@@ -122,25 +157,26 @@ pub fn measure(record: &RecordInput, index: usize) -> Result<RecordFeatures, Rec
             force_pulse: None,
         }),
         RecordSource::Recording { recording, analysis } => {
-            let a = analyze_recording(recording, analysis).map_err(|e| ReconcileError::Recording {
-                record: record.name.clone(),
-                index,
-                source: e,
-            })?;
+            let a = analyze_recording(recording, analysis).map_err(|e| format!("recording analysis failed: {e}"))?;
+            if let Some(why) = unusable_reason(&a) {
+                return Err(why);
+            }
             let mut modes: Vec<MeasuredMode> = Vec::new();
             let mut order = 2;
-            let mut rejected = Vec::new();
+            let mut rejected: Vec<f64> = a.rejected_lines.iter().map(|r| r.frequency_hz).collect();
             for m in &a.modes {
                 if !(m.frequency_hz.valid && m.frequency_hz.value.is_finite() && m.frequency_hz.value > 0.0) {
                     rejected.push(m.peak_frequency_hz);
                     continue;
                 }
-                // A mode must show a decay: a peak without any valid time-domain damping estimate (log decrement,
+                // A mode must show a decay: a line identified by the impact analysis passed its significance and
+                // decay tests; otherwise a peak without any valid time-domain damping estimate (log decrement,
                 // Hilbert envelope or parametric fit) is noise or leakage, not a mode.
-                let decays = [&m.damping.parametric, &m.damping.hilbert_envelope, &m.damping.log_decrement]
-                    .into_iter()
-                    .flatten()
-                    .any(|d| d.valid);
+                let decays = m.identification.is_some()
+                    || [&m.damping.parametric, &m.damping.hilbert_envelope, &m.damping.log_decrement]
+                        .into_iter()
+                        .flatten()
+                        .any(|d| d.valid);
                 if !decays {
                     rejected.push(m.peak_frequency_hz);
                     continue;
@@ -165,20 +201,28 @@ pub fn measure(record: &RecordInput, index: usize) -> Result<RecordFeatures, Rec
                     };
                     windows = window_features(ad);
                 }
-                let peak =
-                    (m.amplitude_unit == "m/N" && m.amplitude.is_finite() && m.amplitude > 0.0).then_some(m.amplitude);
+                let modal_constant = m.identification.and_then(|i| {
+                    let r = i.modal_constant_re.hypot(i.modal_constant_im);
+                    (r.is_finite() && r > 0.0).then_some((r, i.modal_constant_rel_std.max(0.0)))
+                });
+                let peak = (modal_constant.is_none()
+                    && m.amplitude_unit == "m/N"
+                    && m.amplitude.is_finite()
+                    && m.amplitude > 0.0)
+                    .then_some(m.amplitude);
                 modes.push(MeasuredMode {
                     frequency_hz: m.frequency_hz.value,
                     frequency_std_hz: std,
                     damping,
                     windows,
                     peak_receptance_m_n: peak,
+                    modal_constant,
                 });
             }
             modes.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
             modes.dedup_by(|b, a| (b.frequency_hz / a.frequency_hz - 1.0).abs() < 1e-6);
             if modes.is_empty() {
-                return Err(ReconcileError::NoModes { record: record.name.clone() });
+                return Err("no usable mode was identified".into());
             }
             rejected.sort_by(f64::total_cmp);
             Ok(RecordFeatures {
@@ -232,12 +276,23 @@ pub enum FeatureKind {
     Frequency,
     /// Damping ratio (whole decay) [-].
     Damping,
-    /// Damping ratio of the decay windows at their mean displacement amplitude `displacement_m` at the sensor.
-    DampingLevel { displacement_m: f64 },
-    /// Slope of the windows' damping ratio over the displacement amplitude at the sensor [1/m].
-    DampingSlope,
-    /// ln |H| at the receptance peak.
+    /// Damping ratio of the decay windows at their mean displacement amplitude `displacement_m` at the sensor;
+    /// `inverse_mean_per_m` is the windows' mean of 1/X (what a Coulomb term c/X averages to).
+    DampingLevel { displacement_m: f64, inverse_mean_per_m: f64 },
+    /// Slope of the windows' damping ratio over the displacement amplitude at the sensor [1/m]; `inverse_slope` is the
+    /// least-squares slope of 1/X over X across the same windows [1/m²] (what a Coulomb term c/X shows as a slope).
+    DampingSlope { inverse_slope: f64 },
+    /// ln |H| at the receptance peak (FRF records).
     PeakAmplitude,
+    /// ln |r| of the fitted modal constant (impact records).
+    ModalConstant,
+}
+
+impl FeatureKind {
+    /// Damping-level features (they carry the configuration's damping ratio).
+    pub fn is_damping_level(&self) -> bool {
+        matches!(self, FeatureKind::Damping | FeatureKind::DampingLevel { .. })
+    }
 }
 
 /// One scalar feature: `residual = (prediction − measured) / sigma`.
@@ -255,14 +310,15 @@ pub struct Feature {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FeatureSet {
     pub features: Vec<Feature>,
-    /// Damping features are part of the fit (modal damping declared uncertain).
-    pub damping_fitted: bool,
+    /// Damping features are part of the residuals.
+    pub uses_damping: bool,
 }
 
 impl FeatureSet {
-    /// Lay out the features of all records. Damping features enter only when `damping_fitted` (the user declared
-    /// modal damping uncertain): otherwise a damping level the user got wrong would pass for missing physics.
-    pub fn build(records: &[RecordFeatures], options: &ReconcileOptions, damping_fitted: bool) -> FeatureSet {
+    /// Lay out the features of all records. Damping features enter only when `uses_damping` (damping declared
+    /// uncertain, per configuration or tied, or declared known): otherwise a damping level the user got wrong would
+    /// pass for missing physics.
+    pub fn build(records: &[RecordFeatures], options: &ReconcileOptions, uses_damping: bool) -> FeatureSet {
         let mut features = Vec::new();
         for (r, rec) in records.iter().enumerate() {
             for (i, m) in rec.modes.iter().enumerate() {
@@ -275,7 +331,15 @@ impl FeatureSet {
                     measured: f,
                     sigma: sigma_f,
                 });
-                if let Some(h) = m.peak_receptance_m_n {
+                if let Some((c, rel)) = m.modal_constant {
+                    features.push(Feature {
+                        record: r,
+                        mode: i,
+                        kind: FeatureKind::ModalConstant,
+                        measured: c.ln(),
+                        sigma: rel.hypot(options.amplitude_floor_rel),
+                    });
+                } else if let Some(h) = m.peak_receptance_m_n {
                     features.push(Feature {
                         record: r,
                         mode: i,
@@ -284,7 +348,7 @@ impl FeatureSet {
                         sigma: options.amplitude_floor_rel,
                     });
                 }
-                if !damping_fitted {
+                if !uses_damping {
                     continue;
                 }
                 if m.windows.len() >= 4 {
@@ -295,8 +359,11 @@ impl FeatureSet {
                     let n = x.len() as f64;
                     let xm = x.iter().sum::<f64>() / n;
                     let ym = y.iter().sum::<f64>() / n;
+                    let inv: Vec<f64> = x.iter().map(|v| 1.0 / v).collect();
+                    let im = inv.iter().sum::<f64>() / n;
                     let sxx: f64 = x.iter().map(|v| (v - xm).powi(2)).sum();
                     let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - xm) * (b - ym)).sum();
+                    let sxi: f64 = x.iter().zip(&inv).map(|(a, b)| (a - xm) * (b - im)).sum();
                     let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
                     let ssr: f64 = x.iter().zip(&y).map(|(a, b)| (b - ym - slope * (a - xm)).powi(2)).sum();
                     let s_res = (ssr / (n - 2.0)).sqrt();
@@ -306,7 +373,7 @@ impl FeatureSet {
                     features.push(Feature {
                         record: r,
                         mode: i,
-                        kind: FeatureKind::DampingLevel { displacement_m: xm },
+                        kind: FeatureKind::DampingLevel { displacement_m: xm, inverse_mean_per_m: im },
                         measured: ym,
                         sigma: (s_res / n.sqrt()).max(floor),
                     });
@@ -314,7 +381,7 @@ impl FeatureSet {
                         features.push(Feature {
                             record: r,
                             mode: i,
-                            kind: FeatureKind::DampingSlope,
+                            kind: FeatureKind::DampingSlope { inverse_slope: sxi / sxx },
                             measured: slope,
                             sigma: (s_res / sxx.sqrt()).max(floor / span),
                         });
@@ -330,7 +397,7 @@ impl FeatureSet {
                 }
             }
         }
-        FeatureSet { features, damping_fitted }
+        FeatureSet { features, uses_damping }
     }
 
     pub fn len(&self) -> usize {

@@ -18,10 +18,12 @@ use std::sync::{Arc, Mutex};
 use nalgebra::Complex;
 
 use super::ReconcileError;
-use super::candidates::{Candidate, Extension, ParamDef};
+use super::candidates::{Candidate, Extension, Friction, ParamDef};
 use super::coupling::{coupled_modes, participation};
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
-use super::problem::{Baseline, BaselineParameter, ReconcileOptions, RecordInput, Scale, UncertainParameter};
+use super::problem::{
+    Baseline, BaselineParameter, DampingModel, ReconcileOptions, RecordInput, Scale, UncertainParameter,
+};
 use crate::physics::beam::{
     BeamTheory, BoreSpec, BoringBar, ClampSegment, ClampSpec, MAX_MODES, ModalSolution, PointMassSpec,
 };
@@ -98,18 +100,18 @@ impl Layout {
         let mut ext = Extension::default();
         let mut j = self.baseline.len();
         for (c, ps) in &self.candidates {
-            c.extend(&mut ext, &theta[j..j + ps.len()], options.cavity);
+            c.extend(&mut ext, ps, &theta[j..j + ps.len()], options.cavity);
             j += ps.len();
         }
         ext
     }
 
-    /// Slices of `theta` per candidate.
-    pub fn candidate_values<'a>(&self, theta: &'a [f64]) -> Vec<(Candidate, &'a [f64])> {
+    /// Slices of `theta` per candidate, with the candidate's parameter definitions.
+    pub fn candidate_values<'a, 'b>(&'b self, theta: &'a [f64]) -> Vec<(Candidate, &'b [ParamDef], &'a [f64])> {
         let mut j = self.baseline.len();
         let mut out = Vec::new();
         for (c, ps) in &self.candidates {
-            out.push((*c, &theta[j..j + ps.len()]));
+            out.push((*c, ps.as_slice(), &theta[j..j + ps.len()]));
             j += ps.len();
         }
         out
@@ -302,6 +304,9 @@ pub struct Evaluator<'a> {
     /// Records whose modes are solved (held-out records of a fold are skipped).
     pub active: Vec<bool>,
     pub cancel: &'a dyn Cancel,
+    pub damping: DampingModel,
+    /// Configuration index of every record.
+    pub config_of: Vec<usize>,
     cache: Mutex<Vec<CacheEntry>>,
     solves: AtomicUsize,
 }
@@ -322,7 +327,19 @@ impl<'a> Evaluator<'a> {
         layout: Layout,
         active: Vec<bool>,
         cancel: &'a dyn Cancel,
+        damping: DampingModel,
     ) -> Self {
+        let mut keys: Vec<&str> = Vec::new();
+        let config_of = records
+            .iter()
+            .map(|r| match keys.iter().position(|k| *k == r.configuration) {
+                Some(i) => i,
+                None => {
+                    keys.push(&r.configuration);
+                    keys.len() - 1
+                }
+            })
+            .collect();
         Evaluator {
             records,
             measured,
@@ -332,6 +349,8 @@ impl<'a> Evaluator<'a> {
             layout,
             active,
             cancel,
+            damping,
+            config_of,
             cache: Mutex::new(vec![]),
             solves: AtomicUsize::new(0),
         }
@@ -476,36 +495,15 @@ impl<'a> Evaluator<'a> {
             .collect())
     }
 
-    /// Normalised residuals of the features listed in `which` (indices into the feature set).
+    /// Normalised residuals of the features listed in `which` (indices into the feature set). Under
+    /// [`DampingModel::PerConfiguration`] each configuration's damping ratio per model mode is profiled (the weighted
+    /// least-squares value given everything else) over the damping-level features of `which` itself.
     pub fn residuals(&self, theta: &[f64], matching: &Matching, which: &[usize]) -> Result<Vec<f64>, ReconcileError> {
-        let pred = self.predict(theta)?;
-        let gamma = self.friction(theta);
+        let values = self.model_values(theta, matching, which)?;
         let mut out = Vec::with_capacity(which.len());
-        for &fi in which {
+        for (&fi, v) in which.iter().zip(values) {
             let f = &self.features.features[fi];
-            let p = pred[f.record].as_ref().ok_or_else(|| {
-                ReconcileError::Numerical(format!("record {} was not solved for this feature", f.record))
-            })?;
-            let j = matching[f.record][f.mode];
-            let r = match f.kind {
-                FeatureKind::Frequency => (p.frequency_hz[j] - f.measured) / f.sigma,
-                FeatureKind::Damping => (self.effective_damping(p, f.record, j, gamma) - f.measured) / f.sigma,
-                FeatureKind::DampingLevel { displacement_m } => {
-                    (p.damping[j] + gamma * displacement_m - f.measured) / f.sigma
-                }
-                FeatureKind::DampingSlope => (gamma - f.measured) / f.sigma,
-                FeatureKind::PeakAmplitude => {
-                    let h = self.peak_receptance_with(p, &matching[f.record], f.record, j, gamma);
-                    if !(h.is_finite() && h > 0.0) {
-                        return Err(ReconcileError::Numerical(format!(
-                            "record {}: predicted FRF peak {h} of mode {} is not positive",
-                            f.record,
-                            j + 1
-                        )));
-                    }
-                    (h.ln() - f.measured) / f.sigma
-                }
-            };
+            let r = (v - f.measured) / f.sigma;
             if !r.is_finite() {
                 return Err(ReconcileError::Numerical(format!("non-finite residual for feature {fi}")));
             }
@@ -514,33 +512,181 @@ impl<'a> Evaluator<'a> {
         Ok(out)
     }
 
-    /// The friction gain γ [1/m] of the model at `theta` (0 without the friction candidate).
-    pub fn friction(&self, theta: &[f64]) -> f64 {
-        self.layout.extension(theta, self.options).friction_per_m.unwrap_or(0.0)
+    /// The model's value of every feature of `which`, in the feature's own terms (Hz, damping ratio, ln |H|, ln |r|).
+    pub fn model_values(
+        &self,
+        theta: &[f64],
+        matching: &Matching,
+        which: &[usize],
+    ) -> Result<Vec<f64>, ReconcileError> {
+        let pred = self.predict(theta)?;
+        let friction = self.friction(theta);
+        let base = self.base_damping(&pred, matching, which, friction);
+        let mut out = Vec::with_capacity(which.len());
+        for &fi in which {
+            let f = &self.features.features[fi];
+            let p = pred[f.record].as_ref().ok_or_else(|| {
+                ReconcileError::Numerical(format!("record {} was not solved for this feature", f.record))
+            })?;
+            let j = matching[f.record][f.mode];
+            let z0 = || base.get(&(self.config_of[f.record], j)).copied().unwrap_or(p.damping[j]);
+            let v = match f.kind {
+                FeatureKind::Frequency => p.frequency_hz[j],
+                FeatureKind::Damping | FeatureKind::DampingLevel { .. } | FeatureKind::DampingSlope { .. } => {
+                    self.damping_feature(p, f, j, z0(), friction)
+                }
+                FeatureKind::PeakAmplitude => {
+                    let h = self.peak_receptance_with(p, &matching[f.record], f.record, j, friction);
+                    if !(h.is_finite() && h > 0.0) {
+                        return Err(ReconcileError::Numerical(format!(
+                            "record {}: predicted FRF peak {h} of mode {} is not positive",
+                            f.record,
+                            j + 1
+                        )));
+                    }
+                    h.ln()
+                }
+                FeatureKind::ModalConstant => {
+                    let c = p.modal_constant[j].abs() * p.chain_gain[j];
+                    // a node of the model at the sensor or the hit: far from any measured modal constant
+                    if c.is_finite() && c > 0.0 { c.ln() } else { -50.0 }
+                }
+            };
+            out.push(v);
+        }
+        Ok(out)
     }
 
-    /// Damping of mode `j` as a whole decay sees it. With friction (ζ = ζ0 + γX) the envelope after a hit of
-    /// initial displacement amplitude X0 at the sensor integrates to ∫X dt = ln(1 + γX0/ζ0)/(γω); the linear
-    /// damping with the same integral (which sets the FRF peak and dominates a fit over the decay) is
-    /// ζ_eff = γX0 / ln(1 + γX0/ζ0). X0 = |Φ(sensor)Φ(impact)|·|F̂(ω)|/ω from the measured force pulse.
-    pub fn effective_damping(&self, p: &PredictedModes, record: usize, j: usize, gamma: f64) -> f64 {
-        let z0 = p.damping[j];
-        if gamma <= 0.0 {
-            return z0;
+    /// The model's value of a damping feature with base ratio `z0` and friction.
+    fn damping_feature(
+        &self,
+        p: &PredictedModes,
+        f: &super::features::Feature,
+        j: usize,
+        z0: f64,
+        friction: Option<Friction>,
+    ) -> f64 {
+        match (f.kind, friction) {
+            (FeatureKind::Damping, _) => self.effective_damping(p, f.record, j, z0, friction),
+            (FeatureKind::DampingLevel { displacement_m, inverse_mean_per_m }, Some(fr)) => match fr {
+                Friction::Linear { gain_per_m } => z0 + gain_per_m * displacement_m,
+                Friction::Coulomb { amplitude_m } => z0 + amplitude_m * inverse_mean_per_m,
+            },
+            (FeatureKind::DampingLevel { .. }, None) => z0,
+            (FeatureKind::DampingSlope { inverse_slope }, Some(fr)) => match fr {
+                Friction::Linear { gain_per_m } => gain_per_m,
+                Friction::Coulomb { amplitude_m } => amplitude_m * inverse_slope,
+            },
+            (FeatureKind::DampingSlope { .. }, None) => 0.0,
+            _ => z0,
         }
+    }
+
+    /// Profiled base damping per (configuration, model mode) over the damping-level features of `which`
+    /// ([`DampingModel::PerConfiguration`]; empty otherwise): the weighted mean of measured − friction part, within the
+    /// declared bounds (three fixed-point passes for the whole-decay features, whose friction part depends on ζ₀).
+    fn base_damping(
+        &self,
+        pred: &[Option<PredictedModes>],
+        matching: &Matching,
+        which: &[usize],
+        friction: Option<Friction>,
+    ) -> std::collections::HashMap<(usize, usize), f64> {
+        let mut out = std::collections::HashMap::new();
+        let DampingModel::PerConfiguration { min, max } = self.damping else { return out };
+        let items: Vec<(usize, usize, &super::features::Feature)> = which
+            .iter()
+            .map(|&fi| &self.features.features[fi])
+            .filter(|f| f.kind.is_damping_level() && pred[f.record].is_some())
+            .map(|f| (self.config_of[f.record], matching[f.record][f.mode], f))
+            .collect();
+        let passes = if friction.is_some() { 3 } else { 1 };
+        for _ in 0..passes {
+            let mut acc: std::collections::HashMap<(usize, usize), (f64, f64)> = std::collections::HashMap::new();
+            for &(c, j, f) in &items {
+                let Some(p) = pred[f.record].as_ref() else { continue };
+                let z0 = out.get(&(c, j)).copied().unwrap_or(f.measured);
+                let extra = self.damping_feature(p, f, j, z0, friction) - z0;
+                let w = 1.0 / (f.sigma * f.sigma);
+                let e = acc.entry((c, j)).or_insert((0.0, 0.0));
+                e.0 += w * (f.measured - extra);
+                e.1 += w;
+            }
+            for (k, (sw, w)) in acc {
+                out.insert(k, (sw / w).clamp(min, max));
+            }
+        }
+        out
+    }
+
+    /// Number of profiled damping parameters of `which` (one per configuration and model mode with damping features).
+    pub fn profiled_parameters(&self, matching: &Matching, which: &[usize]) -> usize {
+        if !matches!(self.damping, DampingModel::PerConfiguration { .. }) {
+            return 0;
+        }
+        let mut keys: Vec<(usize, usize)> = which
+            .iter()
+            .map(|&fi| &self.features.features[fi])
+            .filter(|f| f.kind.is_damping_level())
+            .map(|f| (self.config_of[f.record], matching[f.record][f.mode]))
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        keys.len()
+    }
+
+    /// Predicted modes with the damping of every record replaced by its profiled (per-configuration) value — what
+    /// reports and plots show.
+    pub fn predict_with_damping(
+        &self,
+        theta: &[f64],
+        matching: &Matching,
+    ) -> Result<Vec<Option<PredictedModes>>, ReconcileError> {
+        let mut pred = self.predict(theta)?;
+        let all: Vec<usize> = (0..self.features.len()).collect();
+        let base = self.base_damping(&pred, matching, &all, self.friction(theta));
+        for (r, p) in pred.iter_mut().enumerate() {
+            if let Some(p) = p {
+                for (j, z) in p.damping.iter_mut().enumerate() {
+                    if let Some(v) = base.get(&(self.config_of[r], j)) {
+                        *z = *v;
+                    }
+                }
+            }
+        }
+        Ok(pred)
+    }
+
+    /// The friction of the model at `theta` (`None` without the friction candidate).
+    pub fn friction(&self, theta: &[f64]) -> Option<Friction> {
+        self.layout.extension(theta, self.options).friction
+    }
+
+    /// Damping of mode `j` as a whole decay sees it, from base ratio `z0`. With friction the envelope after a hit of
+    /// initial displacement amplitude X0 at the sensor decays non-exponentially; the linear damping with the same
+    /// ∫X dt (which sets the FRF peak and dominates a fit over the decay) is [`Friction::effective`]. X0 =
+    /// |Φ(sensor)Φ(impact)|·|F̂(ω)|/ω from the measured force pulse.
+    pub fn effective_damping(
+        &self,
+        p: &PredictedModes,
+        record: usize,
+        j: usize,
+        z0: f64,
+        friction: Option<Friction>,
+    ) -> f64 {
+        let Some(fr) = friction else { return z0 };
         let w = 2.0 * std::f64::consts::PI * p.frequency_hz[j];
         let Some(fh) = self.measured[record].pulse_spectrum(p.frequency_hz[j]) else { return z0 };
         let x0 = p.modal_constant[j].abs() * fh / w;
-        let g = gamma * x0;
-        if !(g.is_finite() && g > 1e-9 * z0) {
+        if !(x0.is_finite() && x0 > 0.0) {
             return z0;
         }
-        g / (1.0 + g / z0).ln()
+        fr.effective(z0, x0)
     }
 
     /// |H| of the model at its own mode `j` (modal sum, measured ζ where a measured mode is matched).
     pub fn peak_receptance(&self, p: &PredictedModes, matching: &[usize], record: usize, j: usize) -> f64 {
-        self.peak_receptance_with(p, matching, record, j, 0.0)
+        self.peak_receptance_with(p, matching, record, j, None)
     }
 
     /// [`Evaluator::peak_receptance`] with friction gain γ: the mode's own term uses its effective damping (the
@@ -551,7 +697,7 @@ impl<'a> Evaluator<'a> {
         matching: &[usize],
         record: usize,
         j: usize,
-        gamma: f64,
+        friction: Option<Friction>,
     ) -> f64 {
         let wj = 2.0 * std::f64::consts::PI * p.frequency_hz[j];
         let mut h = Complex::new(0.0, 0.0);
@@ -559,8 +705,8 @@ impl<'a> Evaluator<'a> {
             let wl = 2.0 * std::f64::consts::PI * p.frequency_hz[l];
             let measured =
                 matching.iter().position(|&m| m == l).and_then(|i| self.measured[record].modes[i].damping.map(|d| d.0));
-            let zeta = if gamma > 0.0 && l == j {
-                self.effective_damping(p, record, l, gamma)
+            let zeta = if friction.is_some() && l == j {
+                self.effective_damping(p, record, l, measured.unwrap_or(p.damping[l]), friction)
             } else {
                 measured.unwrap_or(p.damping[l])
             };

@@ -71,14 +71,19 @@ pub fn findings(
     fitted: &Fitted,
     eval: &Evaluator,
 ) -> Result<Vec<String>, ReconcileError> {
-    let pred: Vec<Option<PredictedModes>> = eval.predict(&fitted.fit.theta)?;
+    let pred: Vec<Option<PredictedModes>> = eval.predict_with_damping(&fitted.fit.theta, &fitted.fit.matching)?;
     let matching = &fitted.fit.matching;
     let res = &fitted.residuals;
     let mut scored: Vec<(f64, String)> = Vec::new();
-    let gamma = fitted.layout.extension(&fitted.fit.theta, &problem.options).friction_per_m.unwrap_or(0.0);
+    let friction = fitted.layout.extension(&fitted.fit.theta, &problem.options).friction;
+    let extra = |x: f64| friction.map_or(0.0, |fr| fr.at(x));
 
     // frequencies and FRF peaks, per matched model mode
-    for (kind, label) in [(FeatureKind::Frequency, "frequency"), (FeatureKind::PeakAmplitude, "FRF peak")] {
+    for (kind, label) in [
+        (FeatureKind::Frequency, "frequency"),
+        (FeatureKind::PeakAmplitude, "FRF peak"),
+        (FeatureKind::ModalConstant, "modal constant"),
+    ] {
         let mut modes: Vec<usize> = set
             .features
             .iter()
@@ -103,7 +108,11 @@ pub fn findings(
             entries.sort_by_key(|e| e.record);
             let worst = entries.iter().map(|e| e.z.abs()).fold(0.0, f64::max);
             let what = format!("mode {} {label}", j + 1);
-            let quantity = if kind == FeatureKind::Frequency { "frequency" } else { "peak |H|" };
+            let quantity = match kind {
+                FeatureKind::Frequency => "frequency",
+                FeatureKind::ModalConstant => "modal constant",
+                _ => "peak |H|",
+            };
             if let Some(s) = describe_runs(problem, &what, &entries, quantity) {
                 scored.push((worst, s));
             }
@@ -172,7 +181,7 @@ pub fn findings(
                     .features
                     .iter()
                     .enumerate()
-                    .find(|(_, f)| f.record == r && f.mode == i && f.kind == FeatureKind::DampingSlope)
+                    .find(|(_, f)| f.record == r && f.mode == i && matches!(f.kind, FeatureKind::DampingSlope { .. }))
                     .map(|(k, _)| res[k]);
                 if let (true, Some(z)) = (mm.windows.len() >= 4, slope_z) {
                     let chi = z * z;
@@ -181,7 +190,7 @@ pub fn findings(
                     let w = 2.0 * std::f64::consts::PI * mm.frequency_hz;
                     let x = |a: f64| a / w.powi(m.response_order);
                     let model_ratio =
-                        (p.damping[j] + gamma * x(first.amplitude_si)) / (p.damping[j] + gamma * x(last.amplitude_si));
+                        (p.damping[j] + extra(x(first.amplitude_si))) / (p.damping[j] + extra(x(last.amplitude_si)));
                     trends.push((r, first.damping_ratio / last.damping_ratio, model_ratio, chi));
                 }
             }

@@ -24,6 +24,7 @@
 pub mod candidates;
 pub mod coupling;
 pub mod direction;
+pub mod discriminate;
 pub mod features;
 pub mod fit;
 pub mod forward;
@@ -33,12 +34,13 @@ pub mod present;
 pub mod problem;
 pub mod report;
 pub mod run;
+pub mod select;
 pub mod truth;
 
 pub use candidates::{Candidate, Extension};
 pub use problem::{
-    AcceptanceRule, Baseline, BaselineParameter, CavityGeometry, DerivedMode, ReconcileOptions, ReconcileProblem,
-    RecordInput, RecordSource, Scale, UncertainParameter, Validation,
+    AcceptanceRule, Baseline, BaselineParameter, CavityGeometry, DampingModel, DerivedMode, ReconcileOptions,
+    ReconcileProblem, RecordInput, RecordSource, Scale, UncertainParameter, Validation,
 };
 pub use report::ReconcileReport;
 pub use run::reconcile;
@@ -61,6 +63,9 @@ pub enum ReconcileError {
     /// The analysis found no usable mode in a record.
     #[error("record '{record}': no usable mode was identified")]
     NoModes { record: String },
+    /// No record could be used (every one was skipped); the reasons per record.
+    #[error("no usable record: {reasons}")]
+    NoUsableRecords { reasons: String },
     /// A numerical step failed (reported, never a panic).
     #[error("numerical failure: {0}")]
     Numerical(String),

@@ -28,7 +28,9 @@ pub fn fill(
     let pb = prediction_of(base_eval, base)?;
     let pa = prediction_of(after_eval, after)?;
     let (mb, ma) = (&base.fit.matching, &after.fit.matching);
-    let gamma_a = after.layout.extension(&after.fit.theta, &problem.options).friction_per_m.unwrap_or(0.0);
+    let all: Vec<usize> = (0..set.len()).collect();
+    let values_b = base_eval.model_values(&base.fit.theta, mb, &all)?;
+    let values_a = after_eval.model_values(&after.fit.theta, ma, &all)?;
     for (r, rec) in problem.records.iter().enumerate() {
         report.records.push(RecordSummary {
             name: rec.name.clone(),
@@ -65,21 +67,16 @@ pub fn fill(
         }
     }
     for (fi, f) in set.features.iter().enumerate() {
-        let (jb, ja) = (mb[f.record][f.mode], ma[f.record][f.mode]);
-        let value = |p: &PredictedModes, j: usize, eval: &Evaluator, m: &[usize], gamma: f64| match f.kind {
-            FeatureKind::Frequency => p.frequency_hz[j],
-            FeatureKind::Damping => eval.effective_damping(p, f.record, j, gamma),
-            FeatureKind::DampingLevel { displacement_m } => p.damping[j] + gamma * displacement_m,
-            FeatureKind::DampingSlope => gamma,
-            FeatureKind::PeakAmplitude => eval.peak_receptance_with(p, m, f.record, j, gamma),
-        };
-        let gamma_b = 0.0;
+        let jb = mb[f.record][f.mode];
+        let exp = matches!(f.kind, FeatureKind::PeakAmplitude | FeatureKind::ModalConstant);
+        let shown = |v: f64| if exp { v.exp() } else { v };
         let (kind, window, measured_value) = match f.kind {
             FeatureKind::Frequency => ("frequency", None, f.measured),
             FeatureKind::Damping => ("damping", None, f.measured),
             FeatureKind::DampingLevel { .. } => ("damping_level", None, f.measured),
-            FeatureKind::DampingSlope => ("damping_slope_per_m", None, f.measured),
+            FeatureKind::DampingSlope { .. } => ("damping_slope_per_m", None, f.measured),
             FeatureKind::PeakAmplitude => ("peak_amplitude", None, f.measured.exp()),
+            FeatureKind::ModalConstant => ("modal_constant", None, f.measured.exp()),
         };
         report.residual_map.push(ResidualCell {
             record: problem.records[f.record].name.clone(),
@@ -90,8 +87,8 @@ pub fn fill(
             frequency_hz: measured[f.record].modes[f.mode].frequency_hz,
             measured: measured_value,
             sigma: f.sigma,
-            baseline: value(&pb[f.record], jb, base_eval, &mb[f.record], gamma_b),
-            after: value(&pa[f.record], ja, after_eval, &ma[f.record], gamma_a),
+            baseline: shown(values_b[fi]),
+            after: shown(values_a[fi]),
             residual_baseline: base.residuals[fi],
             residual_after: after.residuals[fi],
         });
@@ -165,7 +162,7 @@ fn make_plots(
         });
     }
     // damping over the decay (mode 1 windows of every record)
-    let gamma = fa.layout.extension(&fa.fit.theta, &problem.options).friction_per_m.unwrap_or(0.0);
+    let friction = fa.layout.extension(&fa.fit.theta, &problem.options).friction;
     let mut dpts = Vec::new();
     for (r, m) in measured.iter().enumerate() {
         if let Some(mm) = m.modes.first() {
@@ -178,7 +175,7 @@ fn make_plots(
                     measured: win.damping_ratio,
                     sigma: win.std,
                     baseline: pb[r].damping[fb.fit.matching[r][0]],
-                    after: pa[r].damping[fa.fit.matching[r][0]] + gamma * xd,
+                    after: pa[r].damping[fa.fit.matching[r][0]] + friction.map_or(0.0, |fr| fr.at(xd)),
                 });
             }
         }

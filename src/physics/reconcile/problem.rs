@@ -130,6 +130,9 @@ pub enum RecordSource {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordInput {
     pub name: String,
+    /// Records with the same key are one configuration (same set-up: e.g. two hits at one overhang); they share the
+    /// modal damping under [`DampingModel::PerConfiguration`] and are held out together in validation.
+    pub configuration: String,
     /// The baseline bar of this record (the job's baseline with the record's overrides applied).
     pub bar: BoringBar,
     /// Sensor position, distance from the tip [m].
@@ -137,6 +140,30 @@ pub struct RecordInput {
     /// Impact (force) position, distance from the tip [m].
     pub impact_from_tip_m: f64,
     pub source: RecordSource,
+}
+
+/// How modal damping enters the reconciliation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DampingModel {
+    /// Every configuration has its own damping ratio per mode (clamped bars damp differently at every overhang):
+    /// nuisance parameters profiled out of every fit within `[min, max]`. Damping physics (friction) is judged only
+    /// on evidence inside a configuration: the change of damping during a decay and between hit levels. The default
+    /// when `modal_damping` is declared uncertain.
+    PerConfiguration { min: f64, max: f64 },
+    /// One damping ratio per model mode, shared by all configurations (the `modal_damping` parameters in
+    /// `uncertain` are fitted): the user ties them.
+    Tied,
+    /// The baseline's damping ratios are known: damping features are compared with them.
+    Known,
+    /// No damping features (modal damping neither uncertain nor declared known).
+    Ignored,
+}
+
+impl DampingModel {
+    /// True if damping features enter the residuals.
+    pub fn uses_damping(&self) -> bool {
+        !matches!(self, DampingModel::Ignored)
+    }
 }
 
 /// Which records (or modes) are kept out of the fit to measure the held-out error.
@@ -240,6 +267,7 @@ pub struct ReconcileProblem {
     pub validation: Validation,
     pub candidates: Vec<Candidate>,
     pub options: ReconcileOptions,
+    pub damping: DampingModel,
 }
 
 fn invalid(field: impl Into<String>, reason: impl Into<String>) -> ReconcileError {
@@ -276,6 +304,9 @@ impl ReconcileProblem {
             if r.name.trim().is_empty() {
                 return Err(invalid(format!("{p}.name"), "must not be empty"));
             }
+            if r.configuration.trim().is_empty() {
+                return Err(invalid(format!("{p}.configuration"), "must not be empty"));
+            }
             if self.records[..i].iter().any(|o| o.name == r.name) {
                 return Err(invalid(format!("{p}.name"), format!("'{}' is used by an earlier record", r.name)));
             }
@@ -308,6 +339,18 @@ impl ReconcileProblem {
                     }
                 }
             }
+        }
+        if let DampingModel::PerConfiguration { min, max } = self.damping
+            && !(min.is_finite() && max.is_finite() && min > 0.0 && min < max && max < 1.0)
+        {
+            return Err(invalid("uncertain.modal_damping", format!("need 0 < min < max < 1, got [{min}, {max}]")));
+        }
+        let tied = self.uncertain.iter().any(|u| matches!(u.parameter, BaselineParameter::ModalDamping { .. }));
+        if tied && self.damping != DampingModel::Tied {
+            return Err(invalid(
+                "uncertain",
+                "modal_damping parameters are fitted only when damping is tied across configurations",
+            ));
         }
         for (i, u) in self.uncertain.iter().enumerate() {
             let p = format!("uncertain[{i}]");

@@ -40,8 +40,15 @@ pub struct ModelScore {
     pub delta_bic: f64,
     /// Held-out RMS of the reference over this model's.
     pub heldout_gain: Option<f64>,
-    /// Beats its reference beyond noise by the acceptance rule.
+    /// Beats its reference beyond noise by the acceptance rule (and is plausible).
     pub accepted: bool,
+    /// Why the fitted values are not a physical explanation (empty: plausible); an implausible model is never
+    /// accepted.
+    pub implausible: Vec<String>,
+    /// BIC(baseline) − BIC(this model) and held-out gain over the baseline (for pairs, against the baseline rather than
+    /// the single they extend); used by the ambiguity rule.
+    pub delta_bic_vs_baseline: f64,
+    pub heldout_gain_vs_baseline: Option<f64>,
     /// χ² and the held-out error are what the measurement noise explains.
     pub consistent_with_noise: bool,
     /// The fitted physics in words.
@@ -115,6 +122,13 @@ pub struct RecordSummary {
     pub rejected_peaks_hz: Vec<f64>,
 }
 
+/// A record left out of the reconciliation, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkippedRecord {
+    pub name: String,
+    pub reason: String,
+}
+
 /// An SVG plot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plot {
@@ -150,6 +164,14 @@ pub struct ReconcileReport {
     pub direction_checks: Vec<super::direction::DirectionCheck>,
     /// Total forward-model evaluations.
     pub evaluations: usize,
+    /// Records that could not be used (analysis failed, double hit, saturated sensor …), with the reason.
+    pub skipped: Vec<SkippedRecord>,
+    /// Other explanations the data cannot tell from the chosen one (the ambiguity rule in `rule`).
+    pub ambiguous_with: Vec<Vec<Candidate>>,
+    /// The measurement that would best tell the chosen explanation from its alternatives, in words.
+    pub discriminating_measurement: Option<String>,
+    /// Agreement of the records of each configuration (several hits of one set-up), in words.
+    pub configuration_notes: Vec<String>,
 }
 
 impl ReconcileReport {

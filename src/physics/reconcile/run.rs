@@ -1,16 +1,13 @@
-//! The reconciliation driver: measure → calibrate the baseline → locate → fit every candidate → validate → select
-//! (pairs when one is not enough) → report.
+//! The reconciliation driver: measure (skipping unusable records) → calibrate the baseline → fit every candidate (each
+//! of its forms) → pairs when one is not enough → select with the acceptance and ambiguity rules of [`super::select`]
+//! → report.
 //!
-//! Validation (held-out error): the records (or modes) of each validation group are removed, the model is refitted
-//! on the rest (Levenberg–Marquardt from the all-data optimum, matching fixed) and predicts the removed features;
-//! the held-out RMS is the RMS of those normalised prediction errors over all groups.
-//!
-//! Selection (the acceptance rule, [`super::problem::AcceptanceRule`]): a candidate is accepted when
-//! BIC(reference) − BIC(candidate) > `min_delta_bic` **and** held-out RMS(reference) / held-out RMS(candidate) >
-//! `min_heldout_gain`; the reference is the calibrated baseline. Of the accepted candidates the lowest BIC wins.
-//! When none is accepted, or the winner is not consistent with noise, pairs of the `pair_pool` best singles (by
-//! BIC, each at least `min_delta_bic` better than the baseline) are fitted and accepted by the same rule against
-//! the winner (or the baseline). Nothing accepted means no missing physics is claimed.
+//! Validation (held-out error): the features of each validation group (one **configuration** — all records of one
+//! set-up, e.g. both hits at one overhang — for leave-one-out) are removed, the model is stepped (or refitted) on the
+//! rest and predicts them; the held-out RMS is the RMS of those normalised prediction errors over all groups. A
+//! configuration's own damping ratios are nuisance parameters: in its held-out prediction they are profiled on its
+//! own damping features, so what is scored is the damping *pattern* inside it (between hits, over a decay), which is
+//! all a model can predict.
 //!
 //! Parallel work (candidates, folds, scan points, Jacobian columns) is collected in index order, so the report is
 //! identical for any number of threads.
@@ -20,12 +17,13 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use super::ReconcileError;
-use super::candidates::{Candidate, CandidateContext};
+use super::candidates::{Candidate, CandidateContext, ParamDef};
 use super::features::{FeatureKind, FeatureSet, RecordFeatures, measure};
 use super::fit::{FitResult, fit_multistart, fit_once, start_grid};
 use super::forward::{Evaluator, Layout};
-use super::problem::{BaselineParameter, ReconcileProblem, Scale, Validation};
-use super::report::{FailedFit, ModelScore, NotApplicable, ParameterEstimate, ReconcileReport};
+use super::problem::{ReconcileProblem, Scale, Validation};
+use super::report::{FailedFit, ModelScore, NotApplicable, ReconcileReport, SkippedRecord};
+use super::select::{self, score};
 use super::{locate, present};
 use crate::physics::beam::{BeamTheory, ClampSpec};
 use crate::physics::{Cancel, Progress};
@@ -40,6 +38,8 @@ pub struct Fitted {
     /// Held-out normalised prediction errors (feature index, residual).
     pub heldout: Vec<(usize, f64)>,
     pub solves: usize,
+    /// Damping ratios profiled out of the fit (one per configuration and model mode with damping features).
+    pub profiled: usize,
 }
 
 /// Held-out (feature index, residual) pairs of one validation fold, and the modal solves it spent.
@@ -65,6 +65,7 @@ impl Context<'_> {
             layout,
             active,
             self.cancel,
+            self.problem.damping,
         )
     }
 
@@ -79,6 +80,7 @@ impl Context<'_> {
         let eval = self.evaluator(layout.clone(), self.all_active());
         let fit = fit_multistart(&eval, &all, starts, 1, null_first, patience)?;
         let residuals = eval.residuals(&fit.theta, &fit.matching, &all)?;
+        let profiled = eval.profiled_parameters(&fit.matching, &all);
         let mut solves = eval.solves();
         let refit = self.problem.options.validation_refit;
         let folds: Vec<Result<FoldOutcome, ReconcileError>> = self
@@ -98,7 +100,7 @@ impl Context<'_> {
             heldout.extend(h);
             solves += s;
         }
-        Ok(Fitted { layout, fit, residuals, heldout, solves })
+        Ok(Fitted { layout, fit, residuals, heldout, solves, profiled })
     }
 
     /// Which parameters the features outside `group` inform, and which features of `group` can be predicted at
@@ -116,8 +118,32 @@ impl Context<'_> {
             }
         }
         let informed: Vec<bool> = col.iter().map(|&c| c > 1.0).collect();
-        let keep = group.iter().copied().filter(|&i| (0..n).all(|k| informed[k] || j[(i, k)].abs() <= 0.1)).collect();
-        (informed, keep)
+        let keep: Vec<usize> =
+            group.iter().copied().filter(|&i| (0..n).all(|k| informed[k] || j[(i, k)].abs() <= 0.1)).collect();
+        (informed, self.without_lone_damping(full, keep))
+    }
+
+    /// Under per-configuration damping, a held-out damping-level feature alone in its (configuration, model mode)
+    /// group is fitted exactly by its own profiled ratio and says nothing: it is not scored.
+    fn without_lone_damping(&self, full: &FitResult, keep: Vec<usize>) -> Vec<usize> {
+        if !matches!(self.problem.damping, super::problem::DampingModel::PerConfiguration { .. }) {
+            return keep;
+        }
+        let key = |i: usize| {
+            let f = &self.set.features[i];
+            (self.problem.records[f.record].configuration.clone(), full.matching[f.record][f.mode])
+        };
+        keep.iter()
+            .copied()
+            .filter(|&i| {
+                !self.set.features[i].kind.is_damping_level()
+                    || keep
+                        .iter()
+                        .filter(|&&o| o != i && self.set.features[o].kind.is_damping_level() && key(o) == key(i))
+                        .count()
+                        >= 1
+            })
+            .collect()
     }
 
     /// Held-out prediction of `group` after one Gauss–Newton step of the training features from the all-data
@@ -211,16 +237,27 @@ impl Context<'_> {
 pub fn validation_groups(problem: &ReconcileProblem, set: &FeatureSet) -> (Vec<Vec<usize>>, String) {
     let by = |pred: &dyn Fn(usize) -> bool| -> Vec<usize> { (0..set.len()).filter(|&i| pred(i)).collect() };
     match &problem.validation {
-        Validation::LeaveOneRecordOut => (
-            (0..problem.records.len())
-                .map(|r| by(&|i| set.features[i].record == r))
-                .filter(|g| !g.is_empty())
-                .collect(),
-            format!(
-                "leave one record out: each of the {} records is predicted by the model refitted on the others",
-                problem.records.len()
-            ),
-        ),
+        Validation::LeaveOneRecordOut => {
+            let mut configs: Vec<&str> = Vec::new();
+            for r in &problem.records {
+                if !configs.contains(&r.configuration.as_str()) {
+                    configs.push(&r.configuration);
+                }
+            }
+            (
+                configs
+                    .iter()
+                    .map(|c| by(&|i| problem.records[set.features[i].record].configuration == *c))
+                    .filter(|g| !g.is_empty())
+                    .collect(),
+                format!(
+                    "leave one configuration out: each of the {} configurations ({} records) is predicted by the model \
+                     fitted on the others",
+                    configs.len(),
+                    problem.records.len()
+                ),
+            )
+        }
         Validation::LeaveOneModeOut => {
             let max_mode = set.features.iter().map(|f| f.mode).max().unwrap_or(0);
             if max_mode == 0 {
@@ -276,7 +313,7 @@ fn baseline_starts(problem: &ReconcileProblem) -> Vec<Vec<f64>> {
     start_grid(&[], &lists, 12)
 }
 
-fn candidate_context(
+pub(crate) fn candidate_context(
     problem: &ReconcileProblem,
     measured: &[RecordFeatures],
     set: &FeatureSet,
@@ -315,284 +352,19 @@ fn candidate_context(
         measured_min_hz: freqs.iter().copied().fold(f64::INFINITY, f64::min),
         measured_max_hz: freqs.iter().copied().fold(0.0, f64::max),
         sensor_max_from_tip_m: recs.iter().map(|r| r.sensor_from_tip_m).fold(0.0, f64::max),
-        has_amplitude_features: measured.iter().any(|m| m.modes.iter().any(|x| x.peak_receptance_m_n.is_some())),
+        has_amplitude_features: measured
+            .iter()
+            .any(|m| m.modes.iter().any(|x| x.peak_receptance_m_n.is_some() || x.modal_constant.is_some())),
         has_damping_windows: measured.iter().any(|m| m.modes.iter().any(|x| !x.windows.is_empty())),
-        damping_fitted: problem.uncertain.iter().any(|u| matches!(u.parameter, BaselineParameter::ModalDamping { .. })),
+        damping_fitted: problem.damping.uses_damping(),
+        has_repeat_configurations: recs
+            .iter()
+            .enumerate()
+            .any(|(i, r)| recs[..i].iter().any(|o| o.configuration == r.configuration)),
         mean_damping: if damping.is_empty() { 0.01 } else { damping.iter().sum::<f64>() / damping.len() as f64 },
         max_window_displacement_m: if max_disp > 0.0 { max_disp } else { 1e-6 },
         suspicious_hz: suspicious_frequencies(set, &base.residuals),
     }
-}
-
-/// Score a fitted model against a reference score (`None`: this is the baseline).
-pub fn score(
-    label: String,
-    candidates: Vec<Candidate>,
-    fitted: &Fitted,
-    reference: Option<&ModelScore>,
-    problem: &ReconcileProblem,
-) -> ModelScore {
-    let n = fitted.residuals.len();
-    let p = fitted.layout.len();
-    let chi2: f64 = fitted.residuals.iter().map(|r| r * r).sum();
-    let nf = n.max(1) as f64;
-    let bic = chi2 + p as f64 * nf.ln();
-    let aicc =
-        if n > p + 1 { chi2 + 2.0 * p as f64 + 2.0 * (p * (p + 1)) as f64 / (n - p - 1) as f64 } else { f64::INFINITY };
-    let heldout_rms = (!fitted.heldout.is_empty())
-        .then(|| (fitted.heldout.iter().map(|(_, r)| r * r).sum::<f64>() / fitted.heldout.len() as f64).sqrt());
-    let rule = &problem.options.acceptance;
-    let dof = (n as f64 - p as f64).max(1.0);
-    let chi2_ok = chi2 <= dof + rule.noise_sigmas * (2.0 * dof).sqrt();
-    let ho_ok = match heldout_rms {
-        Some(h) => h * h <= 1.0 + rule.noise_sigmas * (2.0 / fitted.heldout.len() as f64).sqrt(),
-        None => true,
-    };
-    let (delta_bic, heldout_gain) = match reference {
-        None => (0.0, None),
-        Some(r) => (r.bic - bic, r.heldout_rms.zip(heldout_rms).map(|(a, b)| a / b.max(1e-12))),
-    };
-    let accepted = reference.is_some()
-        && delta_bic > rule.min_delta_bic
-        && heldout_gain.is_some_and(|g| g > rule.min_heldout_gain);
-    let names = fitted.layout.names();
-    let parameters = names
-        .into_iter()
-        .enumerate()
-        .map(|(i, (name, unit))| ParameterEstimate {
-            name,
-            unit,
-            value: fitted.fit.theta[i],
-            std: fitted.fit.std[i],
-            at_bound: fitted.fit.at_bound[i],
-        })
-        .collect();
-    let explanation = if candidates.is_empty() {
-        "the calibrated baseline".to_string()
-    } else {
-        fitted
-            .layout
-            .candidate_values(&fitted.fit.theta)
-            .iter()
-            .map(|(c, v)| c.explain(v))
-            .collect::<Vec<_>>()
-            .join("; and ")
-    };
-    ModelScore {
-        label,
-        candidates,
-        parameters,
-        chi2,
-        n_features: n,
-        n_parameters: p,
-        train_rms: (chi2 / nf).sqrt(),
-        heldout_rms,
-        heldout_features: fitted.heldout.len(),
-        bic,
-        aicc,
-        delta_bic,
-        heldout_gain,
-        accepted,
-        consistent_with_noise: chi2_ok && ho_ok,
-        explanation,
-        evaluations: fitted.solves,
-    }
-}
-
-fn label_of(cs: &[Candidate]) -> String {
-    cs.iter().map(|c| c.name()).collect::<Vec<_>>().join(" + ")
-}
-
-/// Run a reconciliation.
-pub fn reconcile(
-    problem: &ReconcileProblem,
-    progress: &dyn Progress,
-    cancel: &dyn Cancel,
-) -> Result<ReconcileReport, ReconcileError> {
-    problem.validate()?;
-    let measured: Vec<RecordFeatures> =
-        problem.records.par_iter().enumerate().map(|(i, r)| measure(r, i)).collect::<Result<Vec<_>, _>>()?;
-    progress.report(0.05);
-    if cancel.is_cancelled() {
-        return Err(ReconcileError::Cancelled);
-    }
-    let damping_fitted =
-        problem.uncertain.iter().any(|u| matches!(u.parameter, BaselineParameter::ModalDamping { .. }));
-    let set = FeatureSet::build(&measured, &problem.options, damping_fitted);
-    let (groups, mut validation_text) = validation_groups(problem, &set);
-    if !groups.is_empty() {
-        validation_text.push_str(if problem.options.validation_refit {
-            " (each fold refitted by Levenberg–Marquardt)"
-        } else {
-            " (each fold: one Gauss–Newton step of the training features from the all-data fit, held-out features \
-             evaluated there); held-out features that depend on a parameter only the held-out data inform (e.g. the \
-             damping of a mode only that record shows) are not scored"
-        });
-    }
-    let ctx = Context { problem, measured: &measured, set: &set, groups, cancel };
-
-    // 2. calibrate the baseline
-    let base_layout = Layout { baseline: problem.uncertain.clone(), candidates: Vec::new() };
-    let base = ctx.fit_model(base_layout, &baseline_starts(problem), false)?;
-    let base_score = score("baseline".into(), Vec::new(), &base, None, problem);
-    progress.report(0.15);
-
-    // 4. hypothesise
-    let cctx = candidate_context(problem, &measured, &set, &base);
-    let mut not_applicable = Vec::new();
-    let mut applicable = Vec::new();
-    for c in &problem.candidates {
-        match c.parameters(&cctx) {
-            Ok(p) => applicable.push((*c, p)),
-            Err(reason) => not_applicable.push(NotApplicable { candidate: *c, reason }),
-        }
-    }
-    let done = AtomicUsize::new(0);
-    let total = applicable.len().max(1);
-    let singles: Vec<(Candidate, Result<Fitted, ReconcileError>)> = applicable
-        .par_iter()
-        .map(|(c, params)| {
-            let layout = Layout { baseline: problem.uncertain.clone(), candidates: vec![(*c, params.clone())] };
-            let lists: Vec<Vec<f64>> = params.iter().map(|p| p.starts.clone()).collect();
-            let mut starts = start_grid(&base.fit.theta, &lists, 12);
-            let mut null = base.fit.theta.clone();
-            null.extend(params.iter().map(|p| p.null));
-            starts.insert(0, null);
-            let r = ctx.fit_model(layout, &starts, true);
-            let k = done.fetch_add(1, Ordering::SeqCst) + 1;
-            progress.report(0.15 + 0.6 * k as f64 / total as f64);
-            (*c, r)
-        })
-        .collect();
-    let mut failed = Vec::new();
-    let mut fitted_singles: Vec<(Candidate, Fitted, ModelScore)> = Vec::new();
-    for (c, r) in singles {
-        match r {
-            Ok(f) => {
-                let s = score(c.name().into(), vec![c], &f, Some(&base_score), problem);
-                fitted_singles.push((c, f, s));
-            }
-            Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
-            Err(e) => failed.push(FailedFit { label: c.name().into(), reason: e.to_string() }),
-        }
-    }
-
-    // 5. select
-    let rule = problem.options.acceptance;
-    let best_single = fitted_singles
-        .iter()
-        .filter(|(_, _, s)| s.accepted)
-        .min_by(|a, b| a.2.bic.total_cmp(&b.2.bic))
-        .map(|(c, f, s)| (*c, f.clone(), s.clone()));
-    let mut pairs: Vec<(Vec<Candidate>, Fitted, ModelScore)> = Vec::new();
-    let need_pairs = best_single.as_ref().is_none_or(|(_, _, s)| !s.consistent_with_noise);
-    if problem.options.try_pairs && need_pairs {
-        let mut pool: Vec<&(Candidate, Fitted, ModelScore)> =
-            fitted_singles.iter().filter(|(_, _, s)| s.delta_bic > rule.min_delta_bic).collect();
-        pool.sort_by(|a, b| a.2.bic.total_cmp(&b.2.bic));
-        pool.truncate(problem.options.pair_pool);
-        let mut combos = Vec::new();
-        for i in 0..pool.len() {
-            for j in i + 1..pool.len() {
-                combos.push((pool[i], pool[j]));
-            }
-        }
-        let reference = best_single.as_ref().map_or(base_score.clone(), |b| b.2.clone());
-        let results: Vec<(Vec<Candidate>, Result<Fitted, ReconcileError>)> = combos
-            .par_iter()
-            .map(|(a, b)| {
-                let (ca, cb) = (a.0, b.0);
-                let pa = a.1.layout.candidates[0].1.clone();
-                let pb = b.1.layout.candidates[0].1.clone();
-                let layout = Layout {
-                    baseline: problem.uncertain.clone(),
-                    candidates: vec![(ca, pa.clone()), (cb, pb.clone())],
-                };
-                let nb = problem.uncertain.len();
-                let mut start = a.1.fit.theta[..nb].to_vec();
-                start.extend_from_slice(&a.1.fit.theta[nb..]);
-                start.extend_from_slice(&b.1.fit.theta[nb..]);
-                let mut start2 = b.1.fit.theta[..nb].to_vec();
-                start2.extend_from_slice(&a.1.fit.theta[nb..]);
-                start2.extend_from_slice(&b.1.fit.theta[nb..]);
-                (vec![ca, cb], ctx.fit_model(layout, &[start, start2], false))
-            })
-            .collect();
-        for (cs, r) in results {
-            match r {
-                Ok(f) => {
-                    let s = score(label_of(&cs), cs.clone(), &f, Some(&reference), problem);
-                    pairs.push((cs, f, s));
-                }
-                Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
-                Err(e) => failed.push(FailedFit { label: label_of(&cs), reason: e.to_string() }),
-            }
-        }
-    }
-    progress.report(0.9);
-    let best_pair = pairs.iter().filter(|(_, _, s)| s.accepted).min_by(|a, b| a.2.bic.total_cmp(&b.2.bic));
-    let chosen: Option<(Vec<Candidate>, &Fitted, &ModelScore)> = match (best_pair, &best_single) {
-        (Some((cs, f, s)), _) => Some((cs.clone(), f, s)),
-        (None, Some((c, f, s))) => Some((vec![*c], f, s)),
-        (None, None) => None,
-    };
-
-    let singles_ref: Vec<(Candidate, &Fitted)> = fitted_singles.iter().map(|(c, f, _)| (*c, f)).collect();
-    let direction_checks = super::direction::checks(&ctx, &base, &singles_ref)?;
-
-    // 6. report
-    let mut ranked: Vec<ModelScore> =
-        fitted_singles.iter().map(|(_, _, s)| s.clone()).chain(pairs.iter().map(|(_, _, s)| s.clone())).collect();
-    ranked.sort_by(|a, b| a.bic.total_cmp(&b.bic).then_with(|| a.label.cmp(&b.label)));
-    let after = chosen.as_ref().map_or(&base, |c| c.1);
-    let after_ctx_eval = ctx.evaluator(after.layout.clone(), vec![true; problem.records.len()]);
-    let base_eval = ctx.evaluator(base.layout.clone(), vec![true; problem.records.len()]);
-    let findings = locate::findings(problem, &set, &measured, &base, &base_eval)?;
-    let unexplained = match &chosen {
-        Some((_, _, s)) if s.consistent_with_noise => {
-            vec!["nothing beyond noise: the chosen model's residuals are consistent with the measurement noise".into()]
-        }
-        Some(_) => locate::findings(problem, &set, &measured, after, &after_ctx_eval)?,
-        None if base_score.consistent_with_noise => Vec::new(),
-        None => findings.clone(),
-    };
-    let mut verdict = verdict_text(&base_score, chosen.as_ref().map(|c| (c.0.as_slice(), c.2)), &ranked);
-    let contradicted: Vec<&str> = direction_checks
-        .iter()
-        .filter(|d| d.direction == super::direction::Direction::Contradicts)
-        .map(|d| d.candidate.name())
-        .collect();
-    if !contradicted.is_empty() {
-        verdict.push_str(&format!(
-            " The data contradict {}: added to the baseline, that physics moves the model away from the measurements \
-             where it misses, and re-calibration does not turn it into an explanation (see direction_checks).",
-            contradicted.join(", ")
-        ));
-    }
-    let solves = base.solves
-        + fitted_singles.iter().map(|(_, f, _)| f.solves).sum::<usize>()
-        + pairs.iter().map(|(_, f, _)| f.solves).sum::<usize>();
-    let mut report = ReconcileReport {
-        records: Vec::new(),
-        validation: validation_text,
-        rule: rule_text(problem),
-        findings,
-        baseline: base_score,
-        ranked,
-        not_applicable,
-        failed,
-        chosen: chosen.as_ref().map(|c| c.0.clone()).unwrap_or_default(),
-        verdict,
-        unexplained,
-        comparisons: Vec::new(),
-        residual_map: Vec::new(),
-        plots: Vec::new(),
-        direction_checks,
-        evaluations: solves,
-    };
-    present::fill(&mut report, problem, &set, &measured, (&base, &base_eval), (after, &after_ctx_eval))?;
-    progress.report(1.0);
-    Ok(report)
 }
 
 /// Frequencies of the measured modes the baseline fits worst (seeds for searches over a frequency parameter).
@@ -608,53 +380,347 @@ fn suspicious_frequencies(set: &FeatureSet, residuals: &[f64]) -> Vec<f64> {
     v.into_iter().filter(|(r, _)| *r > 3.0).take(3).map(|(_, f)| f).collect()
 }
 
-fn rule_text(problem: &ReconcileProblem) -> String {
-    let r = &problem.options.acceptance;
-    format!(
-        "a candidate is accepted when BIC(baseline) − BIC(candidate) > {} and the held-out RMS error falls by more than \
-         {}× against the calibrated baseline; the lowest BIC of the accepted wins; when it is not consistent with noise \
-         (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + {}·√(2/n)), pairs of the {} best candidates are tried and \
-         accepted by the same rule against it; nothing accepted = no missing physics claimed",
-        r.min_delta_bic, r.min_heldout_gain, r.noise_sigmas, r.noise_sigmas, problem.options.pair_pool
-    )
-}
-
-fn verdict_text(base: &ModelScore, chosen: Option<(&[Candidate], &ModelScore)>, ranked: &[ModelScore]) -> String {
-    let ho = |s: &ModelScore| s.heldout_rms.map_or("n/a".to_string(), |h| format!("{h:.2}"));
-    match chosen {
-        Some((cs, s)) => format!(
-            "Missing physics found: {}. Fitted: {}. Held-out RMS error {} → {} (×{:.1}), ΔBIC = {:.1}; the residuals \
-             {} consistent with the measurement noise (χ²/n = {:.2}).",
-            cs.iter().map(|c| c.description()).collect::<Vec<_>>().join(" together with "),
-            s.explanation,
-            ho(base),
-            ho(s),
-            base.heldout_rms.zip(s.heldout_rms).map_or(f64::NAN, |(a, b)| a / b),
-            base.bic - s.bic,
-            if s.consistent_with_noise { "are" } else { "are not yet" },
-            s.chi2 / s.n_features.max(1) as f64,
-        ),
-        None if base.consistent_with_noise => format!(
-            "No missing physics: the calibrated baseline explains the measurements within their noise (χ²/n = {:.2}, \
-             held-out RMS {}).",
-            base.chi2 / base.n_features.max(1) as f64,
-            ho(base)
-        ),
-        None => {
-            let best = ranked.first().map_or("none fitted".to_string(), |b| {
-                format!(
-                    "best: {} with ΔBIC = {:.1}, held-out ×{:.2}",
-                    b.label,
-                    b.delta_bic,
-                    b.heldout_gain.unwrap_or(f64::NAN)
-                )
-            });
-            format!(
-                "No candidate in the library explains the mismatch beyond noise ({best}); the mismatch remains \
-                 unexplained (baseline χ²/n = {:.2}, held-out RMS {}). No physics is claimed.",
-                base.chi2 / base.n_features.max(1) as f64,
-                ho(base)
-            )
+/// The records that can be used, and the ones skipped with their reason.
+fn measure_all(
+    problem: &ReconcileProblem,
+) -> Result<(ReconcileProblem, Vec<RecordFeatures>, Vec<SkippedRecord>, String), ReconcileError> {
+    let outcomes: Vec<Result<RecordFeatures, String>> = problem.records.par_iter().map(measure).collect();
+    let mut records = Vec::new();
+    let mut measured = Vec::new();
+    let mut skipped = Vec::new();
+    for (r, o) in problem.records.iter().zip(outcomes) {
+        match o {
+            Ok(f) => {
+                records.push(r.clone());
+                measured.push(f);
+            }
+            Err(reason) => skipped.push(SkippedRecord { name: r.name.clone(), reason }),
         }
     }
+    if records.is_empty() {
+        return Err(ReconcileError::NoUsableRecords {
+            reasons: skipped.iter().map(|s| format!("'{}': {}", s.name, s.reason)).collect::<Vec<_>>().join("; "),
+        });
+    }
+    let mut note = String::new();
+    let configurations = {
+        let mut c: Vec<&str> = records.iter().map(|r| r.configuration.as_str()).collect();
+        c.sort_unstable();
+        c.dedup();
+        c.len()
+    };
+    let validation = match &problem.validation {
+        Validation::LeaveOneRecordOut if configurations < 3 => {
+            note = format!(
+                "only {configurations} configurations remain usable, too few to leave one out: validation falls back to \
+                 leaving one mode out. "
+            );
+            Validation::LeaveOneModeOut
+        }
+        Validation::Holdout(names) => {
+            let kept: Vec<String> = names.iter().filter(|n| records.iter().any(|r| &r.name == *n)).cloned().collect();
+            if kept.is_empty() || kept.len() >= records.len() {
+                note = "the held-out records were skipped: validation falls back to leaving one mode out. ".into();
+                Validation::LeaveOneModeOut
+            } else {
+                Validation::Holdout(kept)
+            }
+        }
+        v => v.clone(),
+    };
+    let usable = ReconcileProblem { records, validation, ..problem.clone() };
+    Ok((usable, measured, skipped, note))
+}
+
+/// Agreement of the records of each configuration: frequencies within their uncertainty, and damping against the hit
+/// level (the evidence for amplitude-dependent damping inside one set-up).
+fn configuration_notes(problem: &ReconcileProblem, measured: &[RecordFeatures]) -> Vec<String> {
+    let mut notes = Vec::new();
+    let mut done: Vec<&str> = Vec::new();
+    for (i, r) in problem.records.iter().enumerate() {
+        if done.contains(&r.configuration.as_str()) {
+            continue;
+        }
+        done.push(&r.configuration);
+        let members: Vec<usize> =
+            (i..problem.records.len()).filter(|&k| problem.records[k].configuration == r.configuration).collect();
+        if members.len() < 2 {
+            continue;
+        }
+        let names: Vec<&str> = members.iter().map(|&k| problem.records[k].name.as_str()).collect();
+        let (a, b) = (&measured[members[0]], &measured[members[1]]);
+        let (Some(ma), Some(mb)) = (a.modes.first(), b.modes.first()) else { continue };
+        let s = ma.frequency_std_hz.hypot(mb.frequency_std_hz).hypot(2e-4 * ma.frequency_hz);
+        let z = (ma.frequency_hz - mb.frequency_hz).abs() / s.max(1e-300);
+        let peaks = |m: &RecordFeatures| {
+            m.analysis.as_ref().and_then(|x| {
+                x.hit_peaks_n.iter().copied().fold(None, |acc: Option<f64>, v| Some(acc.map_or(v, |a| a.max(v))))
+            })
+        };
+        let damping = match (ma.damping, mb.damping) {
+            (Some((za, sa)), Some((zb, sb))) => format!(
+                "; mode-1 damping {:.4} ± {:.4} vs {:.4} ± {:.4}{}",
+                za,
+                sa,
+                zb,
+                sb,
+                match (peaks(a), peaks(b)) {
+                    (Some(fa), Some(fb)) => format!(" at hit peaks {fa:.1} N and {fb:.1} N"),
+                    _ => String::new(),
+                }
+            ),
+            _ => String::new(),
+        };
+        notes.push(format!(
+            "configuration '{}' ({}): mode-1 frequencies {:.3} and {:.3} Hz differ by {:.1}σ{}{}",
+            r.configuration,
+            names.join(", "),
+            ma.frequency_hz,
+            mb.frequency_hz,
+            z,
+            if z > 5.0 { " — the set-up changed between these records (re-clamped?)" } else { "" },
+            damping
+        ));
+    }
+    notes
+}
+
+/// Fit every applicable candidate (each of its forms; the form with the lower BIC is kept).
+fn fit_singles(
+    ctx: &Context,
+    base: &Fitted,
+    applicable: &[(Candidate, Vec<Vec<ParamDef>>)],
+    progress: &dyn Progress,
+) -> Vec<(Candidate, Result<Fitted, ReconcileError>)> {
+    let problem = ctx.problem;
+    let jobs: Vec<(usize, Candidate, &Vec<ParamDef>)> =
+        applicable.iter().enumerate().flat_map(|(i, (c, forms))| forms.iter().map(move |p| (i, *c, p))).collect();
+    let done = AtomicUsize::new(0);
+    let total = jobs.len().max(1);
+    let fits: Vec<(usize, Candidate, Result<Fitted, ReconcileError>)> = jobs
+        .par_iter()
+        .map(|(i, c, params)| {
+            let layout = Layout { baseline: problem.uncertain.clone(), candidates: vec![(*c, (*params).clone())] };
+            let lists: Vec<Vec<f64>> = params.iter().map(|p| p.starts.clone()).collect();
+            let mut starts = start_grid(&base.fit.theta, &lists, 12);
+            let mut null = base.fit.theta.clone();
+            null.extend(params.iter().map(|p| p.null));
+            starts.insert(0, null);
+            let r = ctx.fit_model(layout, &starts, true);
+            let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+            progress.report(0.15 + 0.6 * k as f64 / total as f64);
+            (*i, *c, r)
+        })
+        .collect();
+    let bic = |f: &Fitted| {
+        let chi2: f64 = f.residuals.iter().map(|r| r * r).sum();
+        chi2 + (f.layout.len() + f.profiled) as f64 * (f.residuals.len().max(1) as f64).ln()
+    };
+    let mut out: Vec<(Candidate, Result<Fitted, ReconcileError>)> = Vec::new();
+    for (i, (c, _)) in applicable.iter().enumerate() {
+        let mut best: Option<Result<Fitted, ReconcileError>> = None;
+        for (_, _, r) in fits.iter().filter(|(k, _, _)| *k == i) {
+            best = Some(match (best.take(), r) {
+                (None, r) => r.clone(),
+                (Some(Ok(b)), Ok(f)) => Ok(if bic(f) < bic(&b) { f.clone() } else { b }),
+                (Some(Ok(b)), Err(_)) => Ok(b),
+                (Some(Err(_)), r) => r.clone(),
+            });
+        }
+        if let Some(b) = best {
+            out.push((*c, b));
+        }
+    }
+    out
+}
+
+/// Fit pairs of the best singles.
+fn fit_pairs(
+    ctx: &Context,
+    pool: &[&(Candidate, Fitted, ModelScore)],
+) -> Vec<(Vec<Candidate>, Result<Fitted, ReconcileError>)> {
+    let problem = ctx.problem;
+    let mut combos = Vec::new();
+    for i in 0..pool.len() {
+        for j in i + 1..pool.len() {
+            combos.push((pool[i], pool[j]));
+        }
+    }
+    combos
+        .par_iter()
+        .map(|(a, b)| {
+            let (ca, cb) = (a.0, b.0);
+            let pa = a.1.layout.candidates[0].1.clone();
+            let pb = b.1.layout.candidates[0].1.clone();
+            let layout = Layout { baseline: problem.uncertain.clone(), candidates: vec![(ca, pa), (cb, pb)] };
+            let nb = problem.uncertain.len();
+            let mut start = a.1.fit.theta[..nb].to_vec();
+            start.extend_from_slice(&a.1.fit.theta[nb..]);
+            start.extend_from_slice(&b.1.fit.theta[nb..]);
+            let mut start2 = b.1.fit.theta[..nb].to_vec();
+            start2.extend_from_slice(&a.1.fit.theta[nb..]);
+            start2.extend_from_slice(&b.1.fit.theta[nb..]);
+            (vec![ca, cb], ctx.fit_model(layout, &[start, start2], false))
+        })
+        .collect()
+}
+
+/// Run a reconciliation.
+pub fn reconcile(
+    problem: &ReconcileProblem,
+    progress: &dyn Progress,
+    cancel: &dyn Cancel,
+) -> Result<ReconcileReport, ReconcileError> {
+    problem.validate()?;
+    let (usable, measured, skipped, fallback_note) = measure_all(problem)?;
+    let problem = &usable;
+    progress.report(0.05);
+    if cancel.is_cancelled() {
+        return Err(ReconcileError::Cancelled);
+    }
+    let set = FeatureSet::build(&measured, &problem.options, problem.damping.uses_damping());
+    let (groups, mut validation_text) = validation_groups(problem, &set);
+    validation_text.insert_str(0, &fallback_note);
+    if !groups.is_empty() {
+        validation_text.push_str(if problem.options.validation_refit {
+            " (each fold refitted by Levenberg–Marquardt)"
+        } else {
+            " (each fold: one Gauss–Newton step of the training features from the all-data fit, held-out features \
+             evaluated there); held-out features that depend on a parameter only the held-out data inform (e.g. the \
+             damping of a mode only that record shows) are not scored"
+        });
+    }
+    let ctx = Context { problem, measured: &measured, set: &set, groups, cancel };
+
+    let base_layout = Layout { baseline: problem.uncertain.clone(), candidates: Vec::new() };
+    let base = ctx.fit_model(base_layout, &baseline_starts(problem), false)?;
+    let cctx = candidate_context(problem, &measured, &set, &base);
+    let base_score = score("baseline".into(), Vec::new(), &base, None, None, problem, &cctx);
+    progress.report(0.15);
+
+    let mut not_applicable = Vec::new();
+    let mut applicable = Vec::new();
+    for c in &problem.candidates {
+        match c.forms(&cctx) {
+            Ok(p) => applicable.push((*c, p)),
+            Err(reason) => not_applicable.push(NotApplicable { candidate: *c, reason }),
+        }
+    }
+    let mut failed = Vec::new();
+    let mut fitted_singles: Vec<(Candidate, Fitted, ModelScore)> = Vec::new();
+    for (c, r) in fit_singles(&ctx, &base, &applicable, progress) {
+        match r {
+            Ok(f) => {
+                let s = score(c.name().into(), vec![c], &f, Some(&base_score), Some(&base_score), problem, &cctx);
+                fitted_singles.push((c, f, s));
+            }
+            Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
+            Err(e) => failed.push(FailedFit { label: c.name().into(), reason: e.to_string() }),
+        }
+    }
+
+    let rule = problem.options.acceptance;
+    let best_single = fitted_singles
+        .iter()
+        .filter(|(_, _, s)| s.accepted)
+        .min_by(|a, b| a.2.bic.total_cmp(&b.2.bic))
+        .map(|(c, f, s)| (*c, f.clone(), s.clone()));
+    let mut pairs: Vec<(Vec<Candidate>, Fitted, ModelScore)> = Vec::new();
+    let need_pairs = best_single.as_ref().is_none_or(|(_, _, s)| !s.consistent_with_noise);
+    if problem.options.try_pairs && need_pairs {
+        let mut pool: Vec<&(Candidate, Fitted, ModelScore)> = fitted_singles
+            .iter()
+            .filter(|(_, _, s)| s.delta_bic > rule.min_delta_bic && s.implausible.is_empty())
+            .collect();
+        pool.sort_by(|a, b| a.2.bic.total_cmp(&b.2.bic));
+        pool.truncate(problem.options.pair_pool);
+        let reference = best_single.as_ref().map_or(base_score.clone(), |b| b.2.clone());
+        for (cs, r) in fit_pairs(&ctx, &pool) {
+            match r {
+                Ok(f) => {
+                    let s = score(label_of(&cs), cs.clone(), &f, Some(&reference), Some(&base_score), problem, &cctx);
+                    pairs.push((cs, f, s));
+                }
+                Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
+                Err(e) => failed.push(FailedFit { label: label_of(&cs), reason: e.to_string() }),
+            }
+        }
+    }
+    progress.report(0.9);
+    let best_pair = pairs.iter().filter(|(_, _, s)| s.accepted).min_by(|a, b| a.2.bic.total_cmp(&b.2.bic));
+    let chosen: Option<(Vec<Candidate>, &Fitted, &ModelScore)> = match (best_pair, &best_single) {
+        (Some((cs, f, s)), _) => Some((cs.clone(), f, s)),
+        (None, Some((c, f, s))) => Some((vec![*c], f, s)),
+        (None, None) => None,
+    };
+    let all_models: Vec<(&Fitted, &ModelScore)> =
+        fitted_singles.iter().map(|(_, f, s)| (f, s)).chain(pairs.iter().map(|(_, f, s)| (f, s))).collect();
+    let alternatives: Vec<(&Fitted, &ModelScore)> = match &chosen {
+        Some((_, _, s)) => select::alternatives(s, &all_models, &rule),
+        None => Vec::new(),
+    };
+    let ambiguous_with: Vec<Vec<Candidate>> = alternatives.iter().map(|(_, s)| s.candidates.clone()).collect();
+    let discriminating_measurement = match &chosen {
+        Some((_, f, _)) if !alternatives.is_empty() => super::discriminate::best_measurement(&ctx, f, &alternatives)?,
+        _ => None,
+    };
+
+    let singles_ref: Vec<(Candidate, &Fitted)> = fitted_singles.iter().map(|(c, f, _)| (*c, f)).collect();
+    let direction_checks = super::direction::checks(&ctx, &base, &singles_ref)?;
+
+    let mut ranked: Vec<ModelScore> =
+        fitted_singles.iter().map(|(_, _, s)| s.clone()).chain(pairs.iter().map(|(_, _, s)| s.clone())).collect();
+    ranked.sort_by(|a, b| a.bic.total_cmp(&b.bic).then_with(|| a.label.cmp(&b.label)));
+    let after = chosen.as_ref().map_or(&base, |c| c.1);
+    let after_ctx_eval = ctx.evaluator(after.layout.clone(), vec![true; problem.records.len()]);
+    let base_eval = ctx.evaluator(base.layout.clone(), vec![true; problem.records.len()]);
+    let findings = locate::findings(problem, &set, &measured, &base, &base_eval)?;
+    let unexplained = match &chosen {
+        Some((_, _, s)) if s.consistent_with_noise => {
+            vec!["nothing beyond noise: the chosen model's residuals are consistent with the measurement noise".into()]
+        }
+        Some(_) => locate::findings(problem, &set, &measured, after, &after_ctx_eval)?,
+        None if base_score.consistent_with_noise => Vec::new(),
+        None => findings.clone(),
+    };
+    let verdict = select::verdict(
+        &base_score,
+        chosen.as_ref().map(|c| (c.0.as_slice(), c.2)),
+        &alternatives,
+        discriminating_measurement.as_deref(),
+        &ranked,
+        &direction_checks,
+    );
+    let solves = base.solves
+        + fitted_singles.iter().map(|(_, f, _)| f.solves).sum::<usize>()
+        + pairs.iter().map(|(_, f, _)| f.solves).sum::<usize>();
+    let mut report = ReconcileReport {
+        records: Vec::new(),
+        validation: validation_text,
+        rule: select::rule_text(problem),
+        findings,
+        baseline: base_score,
+        ranked,
+        not_applicable,
+        failed,
+        chosen: chosen.as_ref().map(|c| c.0.clone()).unwrap_or_default(),
+        verdict,
+        unexplained,
+        comparisons: Vec::new(),
+        residual_map: Vec::new(),
+        plots: Vec::new(),
+        direction_checks,
+        evaluations: solves,
+        skipped,
+        ambiguous_with,
+        discriminating_measurement,
+        configuration_notes: configuration_notes(problem, &measured),
+    };
+    present::fill(&mut report, problem, &set, &measured, (&base, &base_eval), (after, &after_ctx_eval))?;
+    progress.report(1.0);
+    Ok(report)
+}
+
+fn label_of(cs: &[Candidate]) -> String {
+    cs.iter().map(|c| c.name()).collect::<Vec<_>>().join(" + ")
 }

@@ -82,6 +82,9 @@ pub struct AnalysisOptions {
     pub cutting_threshold_rms_m_s2: f64,
     /// Default 2000.
     pub max_plot_points: usize,
+    /// Family-wise probability that pure noise yields a mode in one record (impact records); default 1e-3. The
+    /// detection test is in `noise.rs` / `modal_id.rs`.
+    pub false_alarm_rate: f64,
     /// Flat run length counted as clipping; default 3 samples.
     pub clipping_min_run: usize,
 }
@@ -111,6 +114,7 @@ impl Default for AnalysisOptions {
             parametric_fit: true,
             cutting_threshold_rms_m_s2: 100.0,
             max_plot_points: 2000,
+            false_alarm_rate: 1e-3,
             clipping_min_run: 3,
         }
     }
@@ -131,12 +135,14 @@ pub struct DampingByMethod {
     pub half_power: Option<DampingEstimate>,
     pub hilbert_envelope: Option<DampingEstimate>,
     pub parametric: Option<DampingEstimate>,
+    /// Rational-fraction fit of H1 (impact records; corrected for the exponential window), see `modal_id.rs`.
+    pub modal_fit: Option<DampingEstimate>,
 }
 
 impl DampingByMethod {
-    /// Preferred valid value: parametric, Hilbert, log decrement, half-power.
+    /// Preferred valid value: the H1 modal fit, parametric, Hilbert, log decrement, half-power.
     pub fn best(&self) -> Option<&DampingEstimate> {
-        [&self.parametric, &self.hilbert_envelope, &self.log_decrement, &self.half_power]
+        [&self.modal_fit, &self.parametric, &self.hilbert_envelope, &self.log_decrement, &self.half_power]
             .into_iter()
             .flatten()
             .find(|d| d.valid)
@@ -158,6 +164,69 @@ pub struct ModeResult {
     pub coherence_at_peak: Option<f64>,
     pub stiffness: Option<StiffnessEstimate>,
     pub amplitude_dependence: Option<AmplitudeDependence>,
+    /// Impact records: the fitted modal constant and how the line was detected.
+    pub identification: Option<ModeIdentification>,
+}
+
+/// How an impact record's mode was identified (see `modal_id.rs`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeIdentification {
+    /// Modal constant r = φ(sensor)·φ(hit) of the receptance, complex [1/kg]: real for a real normal mode once the
+    /// declared chain is divided out.
+    pub modal_constant_re: f64,
+    pub modal_constant_im: f64,
+    /// Standard uncertainty of |r| relative to |r|.
+    pub modal_constant_rel_std: f64,
+    /// Phase of the receptance at the identified natural frequency [rad] (−π/2 for an isolated real mode with r > 0).
+    pub receptance_phase_rad: f64,
+    /// Detection statistic z of the line (noise-normalised residual power) and the threshold it passed.
+    pub statistic: f64,
+    pub threshold: f64,
+    /// The mode's own receptance peak over the H1 noise at its frequency.
+    pub peak_snr: f64,
+}
+
+/// A spectral line at an integer multiple of a mode: a sign of nonlinearity (clipping, contact, rattling), not a mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Harmonic {
+    pub frequency_hz: f64,
+    /// Index (in `modes`) of the mode it is a harmonic of, and the multiple.
+    pub of_mode: usize,
+    pub order: u32,
+    /// Its modal-constant magnitude relative to the parent's.
+    pub relative_level: f64,
+}
+
+/// A significant line that was not accepted as a mode, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RejectedLine {
+    pub frequency_hz: f64,
+    pub reason: String,
+}
+
+/// The detection test of an impact analysis, as applied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionSummary {
+    pub false_alarm_rate: f64,
+    /// Threshold on z and the number of frequency bins it was applied to.
+    pub threshold: f64,
+    pub bins_searched: usize,
+    /// Search band [Hz].
+    pub band_hz: (f64, f64),
+    /// RMS of the response channel's measured noise floor (SI).
+    pub noise_rms: f64,
+    /// Largest z left unexplained by the modes found.
+    pub final_max_statistic: f64,
+}
+
+/// Agreement of the hits of one record (several hits): per mode the largest frequency and damping differences between
+/// single-hit fits, in standard uncertainties.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HitConsistency {
+    pub hits: usize,
+    /// Per mode: (frequency spread / σ, damping spread / σ, damping of each hit).
+    pub modes: Vec<(f64, f64, Vec<f64>)>,
+    pub consistent: bool,
 }
 
 /// Arrays for plotting, at most `max_plot_points` long (peak-preserving decimation).
@@ -193,6 +262,14 @@ pub struct RecordingAnalysis {
     pub analysis_start_s: Option<f64>,
     pub exponential_tau_s: Option<f64>,
     pub cutting: Option<CuttingSummary>,
+    /// Impact records: lines at integer multiples of a mode (not modes).
+    pub harmonics: Vec<Harmonic>,
+    /// Impact records: significant lines not accepted as modes.
+    pub rejected_lines: Vec<RejectedLine>,
+    pub detection: Option<DetectionSummary>,
+    pub hit_consistency: Option<HitConsistency>,
+    /// Peak force of each hit [N] (impact records).
+    pub hit_peaks_n: Vec<f64>,
 }
 
 impl RecordingAnalysis {
@@ -208,6 +285,11 @@ impl RecordingAnalysis {
             analysis_start_s: None,
             exponential_tau_s: None,
             cutting: None,
+            harmonics: Vec::new(),
+            rejected_lines: Vec::new(),
+            detection: None,
+            hit_consistency: None,
+            hit_peaks_n: Vec::new(),
         }
     }
 

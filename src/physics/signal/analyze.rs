@@ -64,7 +64,7 @@ pub fn analyze_recording(recording: &Recording, options: &AnalysisOptions) -> Re
                 AnalysisKind::Impact => {
                     let force = force.ok_or_else(missing_force)?;
                     check_not_constant(force)?;
-                    impact(ts, force, response, options, &mut out)?
+                    impact(ts, force, response, options, &recording.meta.chain, &mut out)?
                 }
                 _ => free_decay(ts, response, options, &mut out)?,
             }
@@ -183,6 +183,7 @@ pub(crate) fn mode_from_decay(
             half_power,
             hilbert_envelope: outcome.hilbert.map(|h| h.damping),
             parametric: outcome.parametric.map(|(_, d)| d),
+            modal_fit: None,
         },
         coherence_at_peak: None,
         stiffness: None,
@@ -190,6 +191,7 @@ pub(crate) fn mode_from_decay(
             a.amplitude_unit = si_unit;
             a
         }),
+        identification: None,
     }
 }
 

@@ -1,32 +1,51 @@
-//! Impact-test path of `analyze_recording`: hits found in the force channel (several hits in
-//! one long record are cut into equal-length records), checks for double hits, short
-//! pre-trigger and clipping, force window and (only if the response has not decayed) one
-//! exponential window on both channels, H1/H2/coherence averaged over the hits, modes picked
-//! on |H1| receptance with half-power damping corrected for the exponential window's added
-//! damping `1/(τ ω_n)`, stiffness by thesis Eqs. (36)–(37) and `1/(2ζ|H|)`, and the
-//! time-domain methods on the strongest hit's unwindowed response.
+//! Impact-test path of `analyze_recording`.
+//!
+//! 1. **Hits**: pulses in the force channel (several hits in one long record are cut into equal-length records); a
+//!    pulse counts as a hit only if it stands ≥ 20 robust standard deviations above the force channel's noise (a
+//!    record where the hammer missed is refused, not analysed as noise); checks for double hits, short pre-trigger and
+//!    clipping.
+//! 2. **Spectra**: force window on the force, and, only if the response has not decayed within the record, one
+//!    exponential window on both channels (its added decay 1/τ is subtracted exactly from every pole). A declared
+//!    filter on one channel only is divided out of H1; a filter on both channels cancels and needs nothing.
+//! 3. **Noise floor** of the response channel from the record itself ([`super::noise`]).
+//! 4. **Modes** by the greedy significance test and the rational-fraction fit of H1 ([`super::modal_id`]): a line is a
+//!    mode only when it is significant at the family-wise false-alarm rate `false_alarm_rate` (default 10⁻³ per
+//!    record) against the noise floor, decays, and is resolved from its neighbours. Frequency, damping, modal
+//!    constant (amplitude and phase) come from that fit, read at the identified pole.
+//! 5. **Stationary tones** (mains hum, a running machine) are dropped: a tone is there before the hit (a sinusoid fit
+//!    over the pre-trigger) or does not decay over the record while the fitted pole says it should.
+//! 6. **Harmonics**: a weaker line at an integer multiple (2…8) of a stronger mode, within the frequency uncertainty,
+//!    is reported as a harmonic (a nonlinearity hint), not as a mode.
+//! 7. Half-power damping, stiffness (thesis Eqs. 36–37), coherence, and the time-domain methods (log decrement,
+//!    Hilbert envelope, parametric decay fit, damping against amplitude) on the strongest hit's response, as extra
+//!    evidence; their failure (e.g. a decay of 25 samples) never removes a mode.
+//! 8. With several hits, every mode is refitted hit by hit and the spread reported ([`HitConsistency`]).
+
+use rustfft::num_complex::Complex64;
 
 use super::analysis_types::{
-    AnalysisOptions, DampingByMethod, Estimate, ExponentialWindow, ModeResult, RecordingAnalysis,
+    AnalysisOptions, DampingByMethod, DetectionSummary, Estimate, ExponentialWindow, Harmonic, HitConsistency,
+    ModeIdentification, ModeResult, RecordingAnalysis, RejectedLine,
 };
-use super::analyze::{
-    clipping_warning, criteria, fewer_modes_warning, mode_from_decay, plot_from, resolution_warning, search_range,
-    stationary_warning,
-};
-use super::damping::half_power_damping;
+use super::analyze::{clipping_warning, plot_from, resolution_warning};
+use super::chain::MeasurementChain;
+use super::damping::{DampingEstimate, half_power_damping};
 use super::decay_modes::analyze_decay;
 use super::error::SignalError;
-use super::frf_est::{HitRecord, estimate_frf};
+use super::modal_id::{FrfData, HitSpectrum, IdentifyOptions, PoleGuess, fit_group, identify, poles_receptance};
+use super::noise::noise_floor;
 use super::preprocess::{
     Pulse, check_pretrigger, detect_double_hit, exponential_tau_for_end_value, exponential_window,
     exponential_window_added_damping, find_pulses, force_window,
 };
-use super::spectrum::{Peak, find_peaks};
+use super::spectrum::{Peak, real_fft};
+use super::stats::median;
 use super::stiffness::stiffness_estimate;
 use super::types::{Channel, Frf, FrfKind, TimeSeries, Warning, WarningCode};
 
-/// Mode from a receptance FRF peak: half-power (minus exponential-window damping), amplitude,
-/// stiffness, coherence.
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+
+/// Mode from a receptance FRF peak: half-power (minus exponential-window damping), amplitude, stiffness, coherence.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn frf_mode(
     rec: &Frf,
@@ -39,48 +58,11 @@ pub(crate) fn frf_mode(
     channel: &str,
     warnings: &mut Vec<Warning>,
 ) -> ModeResult {
-    let mut hp_est = None;
-    match half_power_damping(&rec.frequency_hz, mag, peak.index, resolution_hz, options.half_power_min_bins) {
-        Ok(mut hp) => {
-            if let Some(tau) = exp_tau_s
-                && let Ok(added) = exponential_window_added_damping(tau, hp.peak_frequency_hz)
-            {
-                let corrected = hp.damping.damping_ratio - added;
-                hp.damping.notes.push(format!("exponential window (tau = {tau:.4} s) added {added:.3e}; subtracted"));
-                if !super::error::positive(corrected) {
-                    hp.damping.valid = false;
-                    hp.damping.notes.push("correction leaves no positive damping: window too strong".into());
-                }
-                hp.damping.damping_ratio = corrected;
-            }
-            if hp.width_bins < options.half_power_min_bins {
-                warnings.push(resolution_warning(channel, &hp));
-            }
-            hp_est = Some(hp.damping);
-        }
-        Err(e) => warnings.push(
-            Warning::new(WarningCode::MethodInvalid, format!("mode at {:.3} Hz: half-power: {e}", peak.frequency_hz))
-                .with_channel(channel),
-        ),
-    }
+    let hp_est = half_power(rec, mag, peak.index, resolution_hz, exp_tau_s, options, channel, warnings);
     let coherence_at_peak = coherence.map(|c| c[peak.index]);
-    if let Some(c) = coherence_at_peak
-        && c < options.min_coherence
-    {
-        warnings.push(
-            Warning::new(
-                WarningCode::LowCoherence,
-                format!(
-                    "coherence {c:.3} at the mode at {:.3} Hz is below {}",
-                    peak.frequency_hz, options.min_coherence
-                ),
-            )
-            .with_channel(channel)
-            .with_value(c),
-        );
-    }
+    coherence_warning(coherence_at_peak, peak.frequency_hz, options, channel, warnings);
     // Accelerance peak near the mode (within ±2 bins of the receptance peak).
-    let w = |i: usize| 2.0 * std::f64::consts::PI * rec.frequency_hz[i];
+    let w = |i: usize| TWO_PI * rec.frequency_hz[i];
     let lo = peak.index.saturating_sub(2);
     let hi = (peak.index + 3).min(mag.len());
     let (acc_i, acc_peak) = (lo..hi)
@@ -105,7 +87,112 @@ pub(crate) fn frf_mode(
         coherence_at_peak,
         stiffness,
         amplitude_dependence: None,
+        identification: None,
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn half_power(
+    rec: &Frf,
+    mag: &[f64],
+    index: usize,
+    resolution_hz: f64,
+    exp_tau_s: Option<f64>,
+    options: &AnalysisOptions,
+    channel: &str,
+    warnings: &mut Vec<Warning>,
+) -> Option<DampingEstimate> {
+    match half_power_damping(&rec.frequency_hz, mag, index, resolution_hz, options.half_power_min_bins) {
+        Ok(mut hp) => {
+            if let Some(tau) = exp_tau_s
+                && let Ok(added) = exponential_window_added_damping(tau, hp.peak_frequency_hz)
+            {
+                let corrected = hp.damping.damping_ratio - added;
+                hp.damping.notes.push(format!("exponential window (tau = {tau:.4} s) added {added:.3e}; subtracted"));
+                if !super::error::positive(corrected) {
+                    hp.damping.valid = false;
+                    hp.damping.notes.push("correction leaves no positive damping: window too strong".into());
+                }
+                hp.damping.damping_ratio = corrected;
+            }
+            if hp.width_bins < options.half_power_min_bins {
+                warnings.push(resolution_warning(channel, &hp));
+            }
+            Some(hp.damping)
+        }
+        Err(e) => {
+            warnings.push(
+                Warning::new(
+                    WarningCode::MethodInvalid,
+                    format!("mode at {:.3} Hz: half-power: {e}", rec.frequency_hz[index]),
+                )
+                .with_channel(channel),
+            );
+            None
+        }
+    }
+}
+
+fn coherence_warning(
+    coherence: Option<f64>,
+    frequency_hz: f64,
+    options: &AnalysisOptions,
+    channel: &str,
+    warnings: &mut Vec<Warning>,
+) {
+    if let Some(c) = coherence
+        && c < options.min_coherence
+    {
+        warnings.push(
+            Warning::new(
+                WarningCode::LowCoherence,
+                format!("coherence {c:.3} at the mode at {frequency_hz:.3} Hz is below {}", options.min_coherence),
+            )
+            .with_channel(channel)
+            .with_value(c),
+        );
+    }
+}
+
+/// One hit cut out of the record: force and response from `pre` samples before the onset, the force window and the
+/// pulse in local indices.
+struct HitCut {
+    force: Vec<f64>,
+    response: Vec<f64>,
+    force_window: Vec<f64>,
+    pulse: Pulse,
+}
+
+/// Robust standard deviation of `x` (1.4826 × median absolute deviation from the median).
+fn robust_std(x: &[f64]) -> f64 {
+    let m = median(x).unwrap_or(0.0);
+    let dev: Vec<f64> = x.iter().map(|v| (v - m).abs()).collect();
+    1.4826 * median(&dev).unwrap_or(0.0)
+}
+
+/// Amplitude of a sinusoid at `omega` (with decay `sigma` from the first sample) fitted to `x` by least squares, and
+/// the amplitude's noise standard deviation for white noise of `noise_std`.
+fn sinusoid_amplitude(x: &[f64], fs: f64, omega: f64, sigma: f64, noise_std: f64) -> (f64, f64) {
+    let (mut scc, mut sss, mut scs, mut syc, mut sys) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (i, v) in x.iter().enumerate() {
+        let t = i as f64 / fs;
+        let e = (-sigma * t).exp();
+        let (s, c) = (omega * t).sin_cos();
+        let (c, s) = (c * e, s * e);
+        scc += c * c;
+        sss += s * s;
+        scs += c * s;
+        syc += v * c;
+        sys += v * s;
+    }
+    let det = scc * sss - scs * scs;
+    if det.abs() < 1e-30 * (scc * sss).max(1e-300) {
+        return (0.0, f64::INFINITY);
+    }
+    let a = (syc * sss - sys * scs) / det;
+    let b = (sys * scc - syc * scs) / det;
+    let sd = noise_std * (2.0 / (scc + sss).max(1e-300)).sqrt();
+    (a.hypot(b), sd)
 }
 
 pub(crate) fn impact(
@@ -113,6 +200,7 @@ pub(crate) fn impact(
     force_ch: &Channel,
     response_ch: &Channel,
     options: &AnalysisOptions,
+    chain: &MeasurementChain,
     out: &mut RecordingAnalysis,
 ) -> Result<(), SignalError> {
     let fs = ts.sample_rate_hz;
@@ -120,6 +208,7 @@ pub(crate) fn impact(
         what: "response",
         reason: "response channel must be acceleration, velocity or displacement".into(),
     })?;
+    let order = response_ch.quantity.derivative_order().unwrap_or(2);
     let f = force_ch.samples_si();
     let mut y = response_ch.samples_si();
     for (ch, sig) in [(force_ch, &f), (response_ch, &y)] {
@@ -132,7 +221,19 @@ pub(crate) fn impact(
         channel: force_ch.name.clone(),
         reason: "force channel has no pulse above the hit threshold".into(),
     })?;
-    // Pre-trigger length shared by all hit records: what the first hit has, up to 10 ms.
+    // A hit must stand out of the force channel's own noise; otherwise the hammer missed and the "pulse" is noise.
+    let force_noise = robust_std(&f);
+    let strongest_peak = pulses.iter().map(|p| p.peak_value.abs()).fold(0.0, f64::max);
+    if force_noise > 0.0 && strongest_peak < 20.0 * force_noise {
+        return Err(SignalError::NoHitFound {
+            channel: force_ch.name.clone(),
+            reason: format!(
+                "the largest force excursion ({strongest_peak:.4} N) is only {:.1} times the channel's noise \
+                 ({force_noise:.2e} N robust std): no hammer hit in this record",
+                strongest_peak / force_noise
+            ),
+        });
+    }
     let pre = first.onset_index.min((0.01 * fs).ceil() as usize);
     if let Some(w) = check_pretrigger(first.onset_index, fs, options.min_pretrigger_s, &force_ch.name) {
         out.warnings.push(w);
@@ -157,7 +258,10 @@ pub(crate) fn impact(
         y.iter().sum::<f64>() / n as f64
     };
     y.iter_mut().for_each(|v| *v -= base);
-    let mut records = Vec::with_capacity(pulses.len());
+    // the response channel's noise floor, measured from the record itself
+    let nf = noise_floor(&y, fs)?;
+    let noise_std = nf.rms();
+    let mut cuts = Vec::with_capacity(pulses.len());
     let mut tau_used: Option<f64> = None;
     let mut strongest = 0;
     for (j, p) in pulses.iter().enumerate() {
@@ -186,14 +290,17 @@ pub(crate) fn impact(
         if p.peak_value.abs() > pulses[strongest].peak_value.abs() {
             strongest = j;
         }
-        // Exponential window only if the response has not decayed within the record.
+        out.hit_peaks_n.push(p.peak_value.abs());
+        // Exponential window only if the response has not decayed within the record: its last 5 % still carries
+        // clearly more than the channel's noise (and more than 1 % of the peak).
         let peak_y = yr.iter().map(|v| v.abs()).fold(0.0, f64::max);
         let tail = &yr[len - len / 20..];
         let tail_rms = (tail.iter().map(|v| v * v).sum::<f64>() / tail.len() as f64).sqrt();
+        let undecayed = tail_rms > 0.01 * peak_y && tail_rms > 3.0 * noise_std;
         let after_s = (len - pre) as f64 / fs;
         let tau = match options.exponential_window {
             ExponentialWindow::Off => {
-                if tail_rms > 0.01 * peak_y {
+                if undecayed {
                     out.warnings.push(
                         Warning::new(
                             WarningCode::TruncatedDecay,
@@ -208,7 +315,7 @@ pub(crate) fn impact(
                 None
             }
             ExponentialWindow::Auto { end_value } => {
-                if tail_rms > 0.01 * peak_y {
+                if undecayed {
                     Some(tau_used.map_or_else(|| exponential_tau_for_end_value(after_s, end_value), Ok)?)
                 } else {
                     tau_used
@@ -224,103 +331,404 @@ pub(crate) fn impact(
         } else {
             vec![1.0; len]
         };
-        records.push((fr, yr, fw, local));
+        cuts.push(HitCut { force: fr, response: yr, force_window: fw, pulse: local });
     }
-    // One τ for all hits so the averaged FRF has one known added damping.
-    let mut hits = Vec::with_capacity(records.len());
-    for (fr, yr, fw, _) in &records {
-        let ew = match tau_used {
-            Some(tau) => exponential_window(len, pre, fs, tau)?,
-            None => vec![1.0; len],
-        };
-        hits.push(HitRecord {
-            force: fr.iter().zip(fw).zip(&ew).map(|((a, b), c)| a * b * c).collect(),
-            response: yr.iter().zip(&ew).map(|(a, c)| a * c).collect(),
-        });
-    }
+    let ew = match tau_used {
+        Some(tau) => exponential_window(len, pre, fs, tau)?,
+        None => vec![1.0; len],
+    };
     if let Some(tau) = tau_used {
         out.warnings.push(
             Warning::new(
                 WarningCode::ExponentialWindowCorrected,
                 format!(
-                    "exponential window tau = {tau:.4} s on both channels; its added damping 1/(tau*omega_n) is subtracted from half-power values"
+                    "exponential window tau = {tau:.4} s on both channels; its added decay 1/tau is subtracted from \
+                     every fitted pole (and 1/(tau*omega_n) from half-power values)"
                 ),
             )
             .with_value(tau),
         );
     }
     out.exponential_tau_s = tau_used;
-    out.hits = hits.len();
+    out.hits = cuts.len();
     out.analysis_start_s = Some(ts.time_s(first.onset_index));
-    let est = estimate_frf(&hits, fs, kind)?;
-    if est.n_averages == 1 {
+    if cuts.len() == 1 {
         out.warnings.push(Warning::new(
             WarningCode::SingleAverage,
             "one hit: coherence is 1 by construction and says nothing about noise",
         ));
     }
-    let rec = est.h1_frf().to_receptance()?;
-    let mag: Vec<f64> = rec.values.iter().map(|v| v.norm()).collect();
-    let range = search_range(options, est.resolution_hz, fs);
-    let peaks = find_peaks(&rec.frequency_hz, &mag, &criteria(options, range, est.resolution_hz))?;
-    if peaks.is_empty() {
-        return Err(SignalError::NoModesFound {
-            low_hz: range.0,
-            high_hz: range.1,
-            min_prominence_db: options.min_prominence_db,
-        });
-    }
-    let mut modes: Vec<ModeResult> = peaks
+
+    // spectra, with the declared chain divided out of the response
+    let bins = len / 2 + 1;
+    let df = fs / len as f64;
+    let freq: Vec<f64> = (0..bins).map(|k| k as f64 * df).collect();
+    let factor: Vec<Complex64> = freq.iter().map(|&fr| chain.h1_factor(fr)).collect();
+    let spectra: Vec<HitSpectrum> = cuts
         .iter()
-        .map(|p| {
-            frf_mode(
-                &rec,
-                &mag,
-                p,
-                est.resolution_hz,
-                Some(&est.coherence),
-                tau_used,
-                options,
-                &response_ch.name,
-                &mut out.warnings,
-            )
+        .map(|c| {
+            let fwin: Vec<f64> = c.force.iter().zip(&c.force_window).zip(&ew).map(|((a, b), w)| a * b * w).collect();
+            let ywin: Vec<f64> = c.response.iter().zip(&ew).map(|(a, w)| a * w).collect();
+            let fy = real_fft(&fwin, len);
+            let yy: Vec<Complex64> = real_fft(&ywin, len).iter().zip(&factor).map(|(v, g)| v / g).collect();
+            HitSpectrum { force: fy, response: yy }
         })
         .collect();
-    // Time-domain methods on the strongest hit's (unwindowed) response.
-    let (_, yr, _, local) = &records[strongest];
-    let freqs: Vec<f64> = peaks.iter().map(|p| p.frequency_hz).collect();
-    let hints: Vec<Option<f64>> =
-        modes.iter().map(|m| m.damping.half_power.as_ref().map(|d| d.damping_ratio)).collect();
-    let guard = (local.end_index - local.onset_index) + 2 * local.width_samples();
-    let outcomes =
-        analyze_decay(yr, fs, local.onset_index, guard, &freqs, &hints, options, &response_ch.name, &mut out.warnings);
-    let mut kept = Vec::with_capacity(modes.len());
-    for (mut m, o) in modes.drain(..).zip(outcomes) {
-        if o.stationary {
-            out.warnings.push(stationary_warning(&response_ch.name, m.peak_frequency_hz));
-            continue;
-        }
-        let td = mode_from_decay(
-            m.peak_frequency_hz,
-            m.prominence_db,
-            m.frequency_hz.std_uncertainty,
-            o,
-            None,
-            response_ch.quantity.si_unit(),
-        );
-        m.frequency_hz = td.frequency_hz;
-        m.damping.log_decrement = td.damping.log_decrement;
-        m.damping.hilbert_envelope = td.damping.hilbert_envelope;
-        m.damping.parametric = td.damping.parametric;
-        m.amplitude_dependence = td.amplitude_dependence;
-        kept.push(m);
+    let sum_w2: f64 = ew.iter().map(|w| w * w).sum();
+    let noise_power: Vec<f64> =
+        freq.iter().zip(&factor).map(|(&fr, g)| nf.at(fr) * sum_w2 / g.norm_sqr().max(1e-300)).collect();
+    let band_hz = options.frequency_range_hz.unwrap_or((5.0 * df, 0.45 * fs));
+    let id = identify(
+        &freq,
+        &spectra,
+        &noise_power,
+        order,
+        &IdentifyOptions { false_alarm: options.false_alarm_rate, max_modes: options.max_modes, band_hz },
+    )?;
+    out.detection = Some(DetectionSummary {
+        false_alarm_rate: options.false_alarm_rate,
+        threshold: id.threshold,
+        bins_searched: id.bins_searched,
+        band_hz,
+        noise_rms: nf.rms(),
+        final_max_statistic: id.final_max_statistic,
+    });
+    out.rejected_lines =
+        id.rejected.iter().map(|r| RejectedLine { frequency_hz: r.frequency_hz, reason: r.reason.clone() }).collect();
+
+    // receptance FRF for plots, half-power and coherence
+    let est = super::frf_est::estimate_frf(
+        &cuts
+            .iter()
+            .map(|c| super::frf_est::HitRecord {
+                force: c.force.iter().zip(&c.force_window).zip(&ew).map(|((a, b), w)| a * b * w).collect(),
+                response: c.response.iter().zip(&ew).map(|(a, w)| a * w).collect(),
+            })
+            .collect::<Vec<_>>(),
+        fs,
+        kind,
+    )?;
+    let mut h1 = est.h1_frf();
+    for (v, g) in h1.values.iter_mut().zip(&est.frequency_hz) {
+        *v /= chain.h1_factor(*g);
     }
-    out.modes = kept;
-    let found = out.modes.len();
-    fewer_modes_warning(out, found, options.max_modes);
+    let rec = h1.to_receptance()?;
+    let mag: Vec<f64> = rec.values.iter().map(|v| v.norm()).collect();
+
+    // poles with the exponential window's decay removed
+    let shift = tau_used.map_or(0.0, |t| 1.0 / t);
+    let mut poles: Vec<(super::modal_id::FittedPole, &super::modal_id::IdentifiedMode)> = Vec::new();
+    for m in &id.modes {
+        let mut p = m.pole;
+        if shift > 0.0 {
+            let lam = p.lambda();
+            let sigma = -lam.re - shift;
+            if sigma <= 0.0 {
+                out.rejected_lines.push(RejectedLine {
+                    frequency_hz: p.frequency_hz,
+                    reason: "no decay left once the exponential window's is removed: not a mode".into(),
+                });
+                continue;
+            }
+            let wn = sigma.hypot(lam.im);
+            let z_std_rel = p.damping_std / p.damping_ratio;
+            p.frequency_hz = wn / TWO_PI;
+            p.damping_ratio = sigma / wn;
+            p.damping_std = z_std_rel * (-lam.re) / wn;
+            p.modal_constant = Complex64::new(0.0, 2.0 * lam.im) * p.residue;
+        }
+        poles.push((p, m));
+    }
+    // stationary tones
+    let first_cut = &cuts[0];
+    let mut kept = Vec::with_capacity(poles.len());
+    for (p, m) in poles {
+        match stationary(first_cut, fs, &p, noise_std, len) {
+            Some(why) => {
+                out.warnings.push(
+                    Warning::new(
+                        WarningCode::StationaryTone,
+                        format!(
+                            "line at {:.3} Hz is a stationary tone (e.g. mains), not a mode: {why}",
+                            p.frequency_hz
+                        ),
+                    )
+                    .with_channel(&response_ch.name)
+                    .with_value(p.frequency_hz),
+                );
+            }
+            None => kept.push((p, m)),
+        }
+    }
+    // harmonics: weaker lines at integer multiples of a stronger mode
+    let level = |p: &super::modal_id::FittedPole| p.modal_constant.norm() / (2.0 * p.damping_ratio);
+    let mut is_harmonic = vec![None; kept.len()];
+    for j in 0..kept.len() {
+        for i in 0..kept.len() {
+            if i == j || is_harmonic[i].is_some() || level(&kept[i].0) <= level(&kept[j].0) {
+                continue;
+            }
+            let (fi, fj) = (kept[i].0.frequency_hz, kept[j].0.frequency_hz);
+            let nmul = (fj / fi).round();
+            if !(2.0..=8.0).contains(&nmul) {
+                continue;
+            }
+            let tol = (3.0 * (std_sq(&kept[j].0) + nmul * nmul * std_sq(&kept[i].0)).sqrt()).max(1.5 * df);
+            if (fj - nmul * fi).abs() <= tol {
+                is_harmonic[j] = Some((i, nmul as u32));
+                break;
+            }
+        }
+    }
+    let mut final_modes: Vec<(super::modal_id::FittedPole, &super::modal_id::IdentifiedMode)> = Vec::new();
+    let mut harmonic_of: Vec<(usize, u32, super::modal_id::FittedPole)> = Vec::new();
+    for (j, km) in kept.iter().enumerate() {
+        match is_harmonic[j] {
+            Some((i, nmul)) => harmonic_of.push((i, nmul, km.0)),
+            None => final_modes.push(*km),
+        }
+    }
+    for (i, nmul, p) in harmonic_of {
+        let parent = kept[i].0;
+        let idx = final_modes.iter().position(|m| m.0 == parent).unwrap_or(0);
+        out.harmonics.push(Harmonic {
+            frequency_hz: p.frequency_hz,
+            of_mode: idx,
+            order: nmul,
+            relative_level: p.modal_constant.norm() / parent.modal_constant.norm().max(1e-300),
+        });
+        out.warnings.push(
+            Warning::new(
+                WarningCode::MethodInvalid,
+                format!(
+                    "line at {:.3} Hz is {}× the mode at {:.3} Hz: a harmonic (nonlinearity in the structure or the \
+                     chain), reported under harmonics, not as a mode",
+                    p.frequency_hz, nmul, parent.frequency_hz
+                ),
+            )
+            .with_channel(&response_ch.name),
+        );
+    }
+    if final_modes.is_empty() {
+        return Err(SignalError::NoModesFound {
+            low_hz: band_hz.0,
+            high_hz: band_hz.1,
+            min_prominence_db: 10.0 * id.threshold.log10(),
+        });
+    }
+    let all_poles: Vec<super::modal_id::FittedPole> = final_modes.iter().map(|m| m.0).collect();
+    let mut modes: Vec<ModeResult> = Vec::with_capacity(final_modes.len());
+    for (p, m) in &final_modes {
+        // nearest bin of the receptance FRF (which starts above DC), walked to the local maximum of |H|
+        let mut k = rec.frequency_hz.partition_point(|f| *f < p.frequency_hz).min(rec.frequency_hz.len() - 1);
+        if k > 0 && (rec.frequency_hz[k] - p.frequency_hz).abs() > (rec.frequency_hz[k - 1] - p.frequency_hz).abs() {
+            k -= 1;
+        }
+        for _ in 0..3 {
+            if k > 0 && mag[k - 1] > mag[k] {
+                k -= 1;
+            } else if k + 1 < mag.len() && mag[k + 1] > mag[k] {
+                k += 1;
+            }
+        }
+        let rec_at = poles_receptance(&all_poles, p.frequency_hz);
+        let peak = Peak {
+            index: k,
+            frequency_hz: p.frequency_hz,
+            magnitude: rec_at.norm(),
+            prominence_db: 10.0 * m.statistic.max(1e-300).log10(),
+        };
+        let mut mr = frf_mode(
+            &rec,
+            &mag,
+            &peak,
+            est.resolution_hz,
+            Some(&est.coherence),
+            tau_used,
+            options,
+            &response_ch.name,
+            &mut out.warnings,
+        );
+        mr.frequency_hz = Estimate { value: p.frequency_hz, std_uncertainty: p.frequency_std_hz, valid: true };
+        mr.peak_frequency_hz = m.detected_at_hz;
+        mr.amplitude = rec_at.norm();
+        let mut notes = Vec::new();
+        let valid = p.damping_std < 0.5 * p.damping_ratio;
+        if !valid {
+            notes.push(format!("damping {:.3e} ± {:.1e} not determined", p.damping_ratio, p.damping_std));
+        }
+        mr.damping.modal_fit =
+            Some(DampingEstimate { damping_ratio: p.damping_ratio, std_uncertainty: p.damping_std, valid, notes });
+        let w = TWO_PI * p.frequency_hz;
+        mr.stiffness = stiffness_estimate(rec_at.norm() * w * w, p.frequency_hz, rec_at.norm(), p.damping_ratio).ok();
+        mr.identification = Some(ModeIdentification {
+            modal_constant_re: p.modal_constant.re,
+            modal_constant_im: p.modal_constant.im,
+            modal_constant_rel_std: p.modal_constant_rel_std,
+            receptance_phase_rad: rec_at.arg(),
+            statistic: m.statistic,
+            threshold: id.threshold,
+            peak_snr: m.peak_snr,
+        });
+        modes.push(mr);
+    }
+    // time-domain methods on the strongest hit's unwindowed response: extra evidence, never a reason to drop a mode
+    let strong = &cuts[strongest];
+    let freqs: Vec<f64> = final_modes.iter().map(|m| m.0.frequency_hz).collect();
+    let hints: Vec<Option<f64>> = final_modes.iter().map(|m| Some(m.0.damping_ratio)).collect();
+    let guard = (strong.pulse.end_index - strong.pulse.onset_index) + 2 * strong.pulse.width_samples();
+    let mut td_warnings = Vec::new();
+    let outcomes = analyze_decay(
+        &strong.response,
+        fs,
+        strong.pulse.onset_index,
+        guard,
+        &freqs,
+        &hints,
+        options,
+        &response_ch.name,
+        &mut td_warnings,
+    );
+    out.warnings.extend(td_warnings.into_iter().filter(|w| w.code != WarningCode::StationaryTone));
+    for (m, o) in modes.iter_mut().zip(outcomes) {
+        m.damping.log_decrement = o.log_decrement.map(|l| l.damping);
+        m.damping.hilbert_envelope = o.hilbert.map(|h| h.damping);
+        m.damping.parametric = o.parametric.map(|(_, d)| d);
+        m.amplitude_dependence = o.amplitude_dependence.map(|mut a| {
+            a.amplitude_unit = response_ch.quantity.si_unit();
+            a
+        });
+    }
+    if spectra.len() > 1 {
+        out.hit_consistency = Some(hit_consistency(&freq, &spectra, &noise_power, order, &all_poles, df));
+        if let Some(hc) = &out.hit_consistency
+            && !hc.consistent
+        {
+            out.warnings.push(Warning::new(
+                WarningCode::MethodInvalid,
+                "the hits of this record disagree beyond their uncertainty (see hit_consistency): a changing set-up or \
+                 amplitude-dependent damping",
+            ));
+        }
+    }
+    out.modes = modes;
     let (mut plot, idx) = plot_from(&rec.frequency_hz, &mag, "m/N", options.max_plot_points);
     plot.phase_rad = Some(idx.iter().map(|&i| rec.values[i].arg()).collect());
     plot.coherence = Some(idx.iter().map(|&i| est.coherence[i]).collect());
     out.plot = plot;
     Ok(())
+}
+
+fn std_sq(p: &super::modal_id::FittedPole) -> f64 {
+    let s = p.frequency_std_hz;
+    if s.is_finite() { s * s } else { 0.0 }
+}
+
+/// Why the line of pole `p` is a stationary tone, or `None` when it behaves as a mode (absent before the hit, or
+/// decaying as its pole says). `cut` is the first hit's record (pre-trigger first).
+fn stationary(cut: &HitCut, fs: f64, p: &super::modal_id::FittedPole, noise_std: f64, len: usize) -> Option<String> {
+    let omega_d = p.lambda().im;
+    let sigma = -p.lambda().re;
+    let pre = cut.pulse.onset_index;
+    let start = cut.pulse.end_index + 1;
+    if start + 16 >= len {
+        return None;
+    }
+    let post = &cut.response[start..len.min(start + ((3.0 / sigma.max(1e-9)) * fs) as usize + 16)];
+    let (a_post, _) = sinusoid_amplitude(post, fs, omega_d, sigma, noise_std);
+    // 1. before the hit: a mode is silent, a tone is not
+    if pre >= 8 && (pre as f64 / fs) * p.frequency_hz >= 1.0 {
+        let (a_pre, sd_pre) = sinusoid_amplitude(&cut.response[..pre], fs, omega_d, 0.0, noise_std);
+        if a_post > 5.0 * sd_pre {
+            return (a_pre > 0.3 * a_post)
+                .then(|| format!("it is present before the hit ({a_pre:.3e} against {a_post:.3e} after it)"));
+        }
+    }
+    // 2. over the record: a mode decays as its pole says, a tone keeps its amplitude
+    let rest = &cut.response[start..len];
+    let third = rest.len() / 3;
+    if third < 16 {
+        return None;
+    }
+    let dt = 2.0 * third as f64 / fs;
+    let predicted = (-sigma * dt).exp();
+    if predicted >= 0.75 {
+        return None;
+    }
+    let (a1, _) = sinusoid_amplitude(&rest[..third], fs, omega_d, 0.0, noise_std);
+    let (a3, sd3) = sinusoid_amplitude(&rest[2 * third..], fs, omega_d, 0.0, noise_std);
+    if a3 > 3.0 * sd3 && a3 > 0.85 * a1 {
+        return Some(format!(
+            "its amplitude does not decay over the record ({:.2} of the first third in the last, a mode with this \
+             pole would keep {predicted:.2})",
+            a3 / a1.max(1e-300)
+        ));
+    }
+    None
+}
+
+/// Refits every mode hit by hit and compares.
+fn hit_consistency(
+    freq: &[f64],
+    spectra: &[HitSpectrum],
+    noise_power: &[f64],
+    order: i32,
+    poles: &[super::modal_id::FittedPole],
+    df: f64,
+) -> HitConsistency {
+    let mut per_mode: Vec<Vec<(f64, f64, f64, f64)>> = vec![Vec::new(); poles.len()];
+    for s in spectra {
+        let h: Vec<Complex64> = s
+            .force
+            .iter()
+            .zip(&s.response)
+            .map(|(f, y)| if f.norm_sqr() > 0.0 { y / f } else { Complex64::new(0.0, 0.0) })
+            .collect();
+        let sigma: Vec<f64> = s
+            .force
+            .iter()
+            .zip(noise_power)
+            .map(|(f, n)| if f.norm_sqr() > 0.0 { (n / f.norm_sqr()).sqrt() } else { f64::INFINITY })
+            .collect();
+        let data = FrfData { frequency_hz: freq, h: &h, sigma: &sigma, order };
+        for (i, p) in poles.iter().enumerate() {
+            let c = (p.frequency_hz / df).round() as usize;
+            let hb = ((8.0 * p.damping_ratio * p.frequency_hz).max(8.0 * df) / df).ceil() as usize;
+            let band = (c.saturating_sub(hb).max(1), (c + hb + 1).min(freq.len()));
+            if let Ok(fit) =
+                fit_group(&data, band, &[PoleGuess { frequency_hz: p.frequency_hz, damping_ratio: p.damping_ratio }])
+            {
+                let q = fit.poles[0];
+                per_mode[i].push((q.frequency_hz, q.frequency_std_hz, q.damping_ratio, q.damping_std));
+            }
+        }
+    }
+    let mut consistent = true;
+    let modes = per_mode
+        .iter()
+        .map(|v| {
+            if v.len() < 2 {
+                return (0.0, 0.0, v.iter().map(|x| x.2).collect());
+            }
+            let spread = |get: &dyn Fn(&(f64, f64, f64, f64)) -> (f64, f64), floor_rel: f64| {
+                let mut worst: f64 = 0.0;
+                for a in 0..v.len() {
+                    for b in a + 1..v.len() {
+                        let (xa, sa) = get(&v[a]);
+                        let (xb, sb) = get(&v[b]);
+                        let s = (sa * sa + sb * sb + (floor_rel * 0.5 * (xa + xb)).powi(2)).sqrt();
+                        worst = worst.max((xa - xb).abs() / s.max(1e-300));
+                    }
+                }
+                worst
+            };
+            let fs_ = spread(&|x| (x.0, x.1), 2e-4);
+            let zs = spread(&|x| (x.2, x.3), 0.05);
+            if fs_ > 5.0 || zs > 5.0 {
+                consistent = false;
+            }
+            (fs_, zs, v.iter().map(|x| x.2).collect())
+        })
+        .collect();
+    HitConsistency { hits: spectra.len(), modes, consistent }
 }

@@ -7,6 +7,7 @@
 pub mod amplitude;
 pub mod analysis_types;
 pub mod analyze;
+pub mod chain;
 pub mod cutting;
 pub mod damping;
 pub mod decay_modes;
@@ -16,6 +17,8 @@ pub mod frf_est;
 pub mod impact;
 pub mod integrate;
 pub mod modal_fit;
+pub mod modal_id;
+pub mod noise;
 pub mod preprocess;
 pub mod resample;
 pub mod spectrum;
@@ -25,10 +28,11 @@ pub mod types;
 
 pub use amplitude::{AmplitudeDependence, AmplitudeDependenceOptions, amplitude_dependent_damping};
 pub use analysis_types::{
-    AnalysisKind, AnalysisOptions, CuttingSummary, DampingByMethod, Estimate, ExponentialWindow, ModeResult, PlotData,
-    RecordingAnalysis,
+    AnalysisKind, AnalysisOptions, CuttingSummary, DampingByMethod, DetectionSummary, Estimate, ExponentialWindow,
+    Harmonic, HitConsistency, ModeIdentification, ModeResult, PlotData, RecordingAnalysis, RejectedLine,
 };
 pub use analyze::analyze_recording;
+pub use chain::{FilterChannels, FilterKind, Lowpass, MeasurementChain};
 pub use cutting::{CuttingAnalysis, analyze_cutting};
 pub use damping::{
     DampingEstimate, EnvelopeFit, HalfPower, IsolationOptions, LogDecrement, ModeDecay, damping_from_log_decrement,

@@ -103,13 +103,27 @@ pub fn assess_sampling(time_s: &[f64], options: &ResampleOptions) -> Result<Samp
         .map(|(i, s)| Gap { index: i + 1, start_s: time_s[i], duration_s: *s })
         .collect::<Vec<_>>();
     let max_deviation_steps = max_dev / dt;
+    // Stamps printed with a fixed number of decimals (1 µs for 6) deviate from the uniform line by up to half their
+    // resolution however regular the clock: that rounding is tolerated on top of `uniform_tolerance`.
+    let rounding_steps = stamp_quantum(time_s).map_or(0.0, |q| 0.5 * q * 1.01 / dt);
     Ok(SamplingReport {
         median_step_s,
         mean_rate_hz: 1.0 / dt,
         relative_step_jitter: jitter,
         max_deviation_steps,
-        is_uniform: max_deviation_steps <= options.uniform_tolerance && gaps.is_empty(),
+        is_uniform: max_deviation_steps <= options.uniform_tolerance.max(rounding_steps) && gaps.is_empty(),
         gaps,
+    })
+}
+
+/// The resolution the stamps were written with: the largest power of ten (10⁻¹ … 10⁻⁹ s) of which every stamp is a
+/// whole multiple (to 10⁻³ of it), or `None` when they are not rounded to decimals.
+fn stamp_quantum(time_s: &[f64]) -> Option<f64> {
+    (1..=9).map(|e| 10f64.powi(-e)).find(|&q| {
+        time_s.iter().all(|t| {
+            let x = t / q;
+            (x - x.round()).abs() <= 1e-3 + 4e-16 * x.abs()
+        })
     })
 }
 

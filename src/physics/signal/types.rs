@@ -344,6 +344,8 @@ pub struct RecordingMeta {
     pub sensor_from_tip_m: Option<f64>,
     pub impact_from_tip_m: Option<f64>,
     pub notes: String,
+    /// The measurement chain as declared (filters, sensor mass); default: nothing declared.
+    pub chain: super::chain::MeasurementChain,
 }
 
 /// One named recording (file or upload) with its data and set-up metadata.

@@ -36,8 +36,8 @@ use crate::formats::read::{ReadOptions, read_recording};
 use crate::jobs::reconcile::{ReconcileJob, ReconcileOutput};
 use crate::physics::reconcile::report::{ModelScore, ReconcileReport};
 use crate::physics::reconcile::{
-    AcceptanceRule, Baseline, BaselineParameter, Candidate, CavityGeometry, DerivedMode, ReconcileOptions,
-    ReconcileProblem, RecordInput, RecordSource, Scale, UncertainParameter, Validation,
+    AcceptanceRule, Baseline, BaselineParameter, Candidate, CavityGeometry, DampingModel, DerivedMode,
+    ReconcileOptions, ReconcileProblem, RecordInput, RecordSource, Scale, UncertainParameter, Validation,
 };
 use crate::physics::signal::AnalysisOptions;
 
@@ -105,10 +105,25 @@ pub struct RecordDoc {
     pub impact_from_tip_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measured: Option<MeasuredDoc>,
-    /// One recordings-manifest entry (`file`, `format`, `channels`, …).
+    /// One recordings-manifest entry (`file`, `format`, `channels`, `chain`, …).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
     pub recording: Option<Value>,
+    /// Records with the same configuration are one set-up (e.g. two hits at one overhang): they share modal damping
+    /// and are held out together. Default: records with identical `overrides` are one configuration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub configuration: Option<String>,
+}
+
+/// How modal damping enters: `per_configuration` (default when `modal_damping` is uncertain: every configuration
+/// has its own ratios, profiled out), `tied` (one ratio per mode for all configurations, the `modal_damping`
+/// parameters fitted), `known` (the baseline's ratios are taken as measured truth).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingDoc {
+    PerConfiguration,
+    Tied,
+    Known,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema, PartialEq, Eq)]
@@ -212,6 +227,8 @@ pub struct ReconcileJobDoc {
     pub candidates: Option<CandidatesDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub options: Option<ReconcileOptionsDoc>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<DampingDoc>,
 }
 
 /// RFC 7396 JSON merge patch.
@@ -409,8 +426,26 @@ impl ReconcileJobDoc {
             };
             let sensor = r.sensor_from_tip_m.or(meta.as_ref().and_then(|m| m.sensor_from_tip_m)).unwrap_or(0.0);
             let impact = r.impact_from_tip_m.or(meta.as_ref().and_then(|m| m.impact_from_tip_m)).unwrap_or(0.0);
+            let mut bar = bar;
+            // a declared sensor mass is part of the structure the model carries
+            if let Some(m) = meta.as_ref().and_then(|m| m.chain.sensor_mass_kg) {
+                bar.point_masses.push(crate::physics::beam::PointMassSpec {
+                    position_from_tip_m: sensor,
+                    mass_kg: m,
+                    rotary_inertia_kg_m2: 0.0,
+                });
+            }
+            let configuration = match &r.configuration {
+                Some(c) if c.trim().is_empty() => {
+                    return Err(DtoError::new(format!("{p}/configuration"), "must not be empty".into()));
+                }
+                Some(c) => c.clone(),
+                None => serde_json::to_string(&r.overrides.clone().unwrap_or_default())
+                    .map_err(|e| DtoError::new(format!("{p}/overrides"), e.to_string()))?,
+            };
             records.push(RecordInput {
                 name: r.name.clone(),
+                configuration,
                 bar,
                 sensor_from_tip_m: sensor,
                 impact_from_tip_m: impact,
@@ -431,6 +466,37 @@ impl ReconcileJobDoc {
                 uncertain.push(UncertainParameter { parameter, min: u.min, max: u.max, scale });
                 origin.push(i);
             }
+        }
+        let damped: Vec<&UncertainParameter> =
+            uncertain.iter().filter(|u| matches!(u.parameter, BaselineParameter::ModalDamping { .. })).collect();
+        let bounds = damped.first().map(|u| (u.min.max(1e-6), u.max));
+        let damping = match (self.damping, bounds) {
+            (None | Some(DampingDoc::PerConfiguration), Some((min, max))) => {
+                DampingModel::PerConfiguration { min, max }
+            }
+            (Some(DampingDoc::PerConfiguration), None) => DampingModel::PerConfiguration { min: 1e-5, max: 0.5 },
+            (Some(DampingDoc::Tied), Some(_)) => DampingModel::Tied,
+            (Some(DampingDoc::Tied), None) => {
+                return Err(DtoError::new(
+                    "/damping",
+                    "tied damping fits the modal_damping parameters: declare modal_damping in uncertain".into(),
+                ));
+            }
+            (Some(DampingDoc::Known), Some(_)) => {
+                return Err(DtoError::new(
+                    "/damping",
+                    "damping declared known, but modal_damping is listed as uncertain".into(),
+                ));
+            }
+            (Some(DampingDoc::Known), None) => DampingModel::Known,
+            (None, None) => DampingModel::Ignored,
+        };
+        if damping != DampingModel::Tied {
+            let keep: Vec<bool> =
+                uncertain.iter().map(|u| !matches!(u.parameter, BaselineParameter::ModalDamping { .. })).collect();
+            let mut k = keep.iter();
+            origin.retain(|_| *k.next().unwrap_or(&true));
+            uncertain.retain(|u| !matches!(u.parameter, BaselineParameter::ModalDamping { .. }));
         }
         let validation = match &self.validation {
             None | Some(ValidationDoc::Named(ValidationNameDoc::LeaveOneOut)) => {
@@ -468,6 +534,7 @@ impl ReconcileJobDoc {
             validation,
             candidates,
             options,
+            damping,
         };
         problem.validate().map_err(|e| match e {
             crate::physics::reconcile::ReconcileError::Invalid { field, reason } => {

@@ -122,6 +122,70 @@ pub struct DampingByMethodDoc {
     /// Nonlinear least squares of damped sinusoids, uncertainty from the Jacobian.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub parametric: Option<DampingDoc>,
+    /// Rational-fraction fit of H1 (impact records), corrected for the exponential window: the preferred value.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modal_fit: Option<DampingDoc>,
+}
+
+/// How an impact record's mode was identified: its fitted modal constant and the detection test it passed.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct IdentificationDoc {
+    /// Modal constant r = φ(sensor)·φ(hit) of the receptance [1/kg], real and imaginary parts.
+    pub modal_constant_re_per_kg: f64,
+    pub modal_constant_im_per_kg: f64,
+    /// Standard uncertainty of |r| relative to |r|.
+    pub modal_constant_rel_std: f64,
+    /// Phase of the fitted receptance at the natural frequency [rad].
+    pub receptance_phase_rad: f64,
+    /// Noise-normalised residual power of the line when it was detected, and the threshold it passed.
+    pub detection_statistic: f64,
+    pub detection_threshold: f64,
+    /// The mode's receptance peak over the H1 noise at its frequency.
+    pub peak_snr: f64,
+}
+
+/// A line at an integer multiple of a mode (nonlinearity), not a mode.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct HarmonicDoc {
+    pub frequency_hz: f64,
+    /// Index into `modes` of the parent mode.
+    pub of_mode: usize,
+    pub order: u32,
+    pub relative_level: f64,
+}
+
+/// A significant line not accepted as a mode.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct RejectedLineDoc {
+    pub frequency_hz: f64,
+    pub reason: String,
+}
+
+/// The detection test as applied to an impact record.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct DetectionDoc {
+    /// Family-wise probability that noise alone yields a mode in this record.
+    pub false_alarm_rate: f64,
+    pub threshold: f64,
+    pub bins_searched: usize,
+    pub band_low_hz: f64,
+    pub band_high_hz: f64,
+    /// RMS of the measured noise floor of the response (SI).
+    pub noise_rms: f64,
+    pub final_max_statistic: f64,
+}
+
+/// Agreement of several hits in one record.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct HitConsistencyDoc {
+    pub hits: usize,
+    /// Per mode: largest frequency difference between hits in standard uncertainties.
+    pub frequency_spread_sigma: Vec<f64>,
+    /// Per mode: largest damping difference between hits in standard uncertainties.
+    pub damping_spread_sigma: Vec<f64>,
+    /// Per mode: the damping ratio of each hit.
+    pub damping_per_hit: Vec<Vec<f64>>,
+    pub consistent: bool,
 }
 
 #[derive(Debug, Clone, Serialize, ToSchema)]
@@ -171,6 +235,8 @@ pub struct RecordedModeDoc {
     pub stiffness: Option<StiffnessDoc>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub amplitude_dependence: Option<AmplitudeDependenceDoc>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identification: Option<IdentificationDoc>,
 }
 
 #[derive(Debug, Clone, Serialize, ToSchema)]
@@ -220,6 +286,19 @@ pub struct RecordingResultDoc {
     pub exponential_tau_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cutting: Option<CuttingDoc>,
+    /// Impact records: lines at integer multiples of a mode.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub harmonics: Vec<HarmonicDoc>,
+    /// Impact records: significant lines that were not accepted as modes.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rejected_lines: Vec<RejectedLineDoc>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detection: Option<DetectionDoc>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hit_consistency: Option<HitConsistencyDoc>,
+    /// Peak force of each hit [N].
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub hit_peaks_n: Vec<f64>,
     pub plot: PlotDoc,
 }
 
@@ -289,6 +368,7 @@ fn recording_doc(file: &str, a: &RecordingAnalysis) -> RecordingResultDoc {
                     half_power: damping(&m.damping.half_power),
                     hilbert_envelope: damping(&m.damping.hilbert_envelope),
                     parametric: damping(&m.damping.parametric),
+                    modal_fit: damping(&m.damping.modal_fit),
                 },
                 amplitude: m.amplitude,
                 amplitude_unit: m.amplitude_unit.to_string(),
@@ -319,6 +399,15 @@ fn recording_doc(file: &str, a: &RecordingAnalysis) -> RecordingResultDoc {
                     significance_level: d.significance_level,
                     significant: d.significant,
                 }),
+                identification: m.identification.map(|i| IdentificationDoc {
+                    modal_constant_re_per_kg: i.modal_constant_re,
+                    modal_constant_im_per_kg: i.modal_constant_im,
+                    modal_constant_rel_std: i.modal_constant_rel_std,
+                    receptance_phase_rad: i.receptance_phase_rad,
+                    detection_statistic: i.statistic,
+                    detection_threshold: i.threshold,
+                    peak_snr: i.peak_snr,
+                }),
             })
             .collect(),
         warnings: a.warnings.iter().map(warning_doc).collect(),
@@ -332,6 +421,38 @@ fn recording_doc(file: &str, a: &RecordingAnalysis) -> RecordingResultDoc {
             threshold_rms_m_s2: c.threshold_rms_m_s2,
             stable: c.stable,
         }),
+        harmonics: a
+            .harmonics
+            .iter()
+            .map(|h| HarmonicDoc {
+                frequency_hz: h.frequency_hz,
+                of_mode: h.of_mode,
+                order: h.order,
+                relative_level: h.relative_level,
+            })
+            .collect(),
+        rejected_lines: a
+            .rejected_lines
+            .iter()
+            .map(|r| RejectedLineDoc { frequency_hz: r.frequency_hz, reason: r.reason.clone() })
+            .collect(),
+        detection: a.detection.map(|d| DetectionDoc {
+            false_alarm_rate: d.false_alarm_rate,
+            threshold: d.threshold,
+            bins_searched: d.bins_searched,
+            band_low_hz: d.band_hz.0,
+            band_high_hz: d.band_hz.1,
+            noise_rms: d.noise_rms,
+            final_max_statistic: d.final_max_statistic,
+        }),
+        hit_consistency: a.hit_consistency.as_ref().map(|h| HitConsistencyDoc {
+            hits: h.hits,
+            frequency_spread_sigma: h.modes.iter().map(|m| m.0).collect(),
+            damping_spread_sigma: h.modes.iter().map(|m| m.1).collect(),
+            damping_per_hit: h.modes.iter().map(|m| m.2.clone()).collect(),
+            consistent: h.consistent,
+        }),
+        hit_peaks_n: a.hit_peaks_n.clone(),
         plot: PlotDoc {
             frequency_hz: a.plot.frequency_hz.clone(),
             magnitude: a.plot.magnitude.clone(),

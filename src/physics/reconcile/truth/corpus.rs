@@ -15,8 +15,8 @@ use super::fe::{self, TruthBar, TruthClamp};
 use super::hammer::{self, Chain, HammerMode, HammerTest};
 use crate::physics::beam::BoringBar;
 use crate::physics::reconcile::{
-    Baseline, BaselineParameter, Candidate, ReconcileOptions, ReconcileProblem, RecordInput, RecordSource, Scale,
-    UncertainParameter, Validation,
+    Baseline, BaselineParameter, Candidate, DampingModel, ReconcileOptions, ReconcileProblem, RecordInput,
+    RecordSource, Scale, UncertainParameter, Validation,
 };
 use crate::physics::signal::{AnalysisOptions, Channel, Quantity, Recording, RecordingData, RecordingMeta, TimeSeries};
 
@@ -266,9 +266,11 @@ pub fn corpus_set(effect: Option<Candidate>, seed: u64, spec: &CorpusSpec) -> Re
                 sensor_from_tip_m: Some(SENSOR_FROM_TIP),
                 impact_from_tip_m: Some(0.0),
                 notes: String::new(),
+                chain: Default::default(),
             },
         };
         records.push(RecordInput {
+            configuration: name.clone(),
             name,
             bar: BoringBar::thesis(ld * D, BELIEF_K),
             sensor_from_tip_m: SENSOR_FROM_TIP,
@@ -276,20 +278,13 @@ pub fn corpus_set(effect: Option<Candidate>, seed: u64, spec: &CorpusSpec) -> Re
             source: RecordSource::Recording { recording: Box::new(recording), analysis: corpus_analysis() },
         });
     }
-    let mut uncertain = vec![UncertainParameter {
+    let uncertain = vec![UncertainParameter {
         parameter: BaselineParameter::ClampWinklerModulus,
         min: 1e9,
         max: 1e13,
         scale: Scale::Log,
     }];
-    for mode in 0..4 {
-        uncertain.push(UncertainParameter {
-            parameter: BaselineParameter::ModalDamping { mode },
-            min: 1e-4,
-            max: 0.2,
-            scale: Scale::Log,
-        });
-    }
+
     Ok(CorpusSet {
         effect,
         seed,
@@ -301,6 +296,7 @@ pub fn corpus_set(effect: Option<Candidate>, seed: u64, spec: &CorpusSpec) -> Re
             validation: Validation::LeaveOneRecordOut,
             candidates: Candidate::ALL.to_vec(),
             options: ReconcileOptions::default(),
+            damping: DampingModel::PerConfiguration { min: 1e-4, max: 0.2 },
         },
     })
 }

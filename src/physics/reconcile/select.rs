@@ -1,0 +1,259 @@
+//! Scoring and selection: how a fitted model is scored, when it counts as missing physics (the acceptance rule),
+//! when another explanation fits about as well (the ambiguity rule), and the verdict in words.
+//!
+//! **Acceptance** ([`super::problem::AcceptanceRule`]): a candidate is accepted when BIC(reference) − BIC(candidate) >
+//! `min_delta_bic` (10) **and** held-out RMS(reference) / held-out RMS(candidate) > `min_heldout_gain` (3) **and** its
+//! fitted values are physically plausible ([`Candidate::implausible`]: no parameter pinned to a search bound, no bore
+//! over 60 % of the diameter, no base mass over 100 bars, …). The reference is the calibrated baseline (for a pair,
+//! the best accepted single it extends, else the baseline). Of the accepted the lowest BIC wins; pairs are tried when
+//! the best single does not reach noise. Nothing accepted = no missing physics claimed.
+//!
+//! **Ambiguity**: another fitted model B is an equally good explanation of the chosen A when B is itself accepted
+//! against the *baseline* by the same rule (plausible, ΔBIC > 10, held-out gain > 3), its candidates are not A's plus
+//! more (a refinement of A is not an alternative to it), and BIC(B) − BIC(A) < `min_delta_bic` (10: "strong" evidence
+//! on the Kass–Raftery scale is what it takes to prefer one over the other). The verdict then says "A or B" and names
+//! the measurement that would tell them apart ([`super::discriminate`]).
+//!
+//! BIC counts every fitted parameter: the declared-uncertain ones, the candidate's, and the profiled per-configuration
+//! damping ratios (the same for every model of one reconciliation, so they cancel in every ΔBIC).
+
+use super::candidates::{Candidate, CandidateContext};
+use super::direction::{Direction, DirectionCheck};
+use super::problem::{AcceptanceRule, ReconcileProblem};
+use super::report::{ModelScore, ParameterEstimate};
+use super::run::Fitted;
+
+/// Score a fitted model against a reference score (`None`: this is the baseline) and the baseline.
+pub fn score(
+    label: String,
+    candidates: Vec<Candidate>,
+    fitted: &Fitted,
+    reference: Option<&ModelScore>,
+    baseline: Option<&ModelScore>,
+    problem: &ReconcileProblem,
+    cctx: &CandidateContext,
+) -> ModelScore {
+    let n = fitted.residuals.len();
+    let p = fitted.layout.len() + fitted.profiled;
+    let chi2: f64 = fitted.residuals.iter().map(|r| r * r).sum();
+    let nf = n.max(1) as f64;
+    let bic = chi2 + p as f64 * nf.ln();
+    let aicc =
+        if n > p + 1 { chi2 + 2.0 * p as f64 + 2.0 * (p * (p + 1)) as f64 / (n - p - 1) as f64 } else { f64::INFINITY };
+    let heldout_rms = (!fitted.heldout.is_empty())
+        .then(|| (fitted.heldout.iter().map(|(_, r)| r * r).sum::<f64>() / fitted.heldout.len() as f64).sqrt());
+    let rule = &problem.options.acceptance;
+    let dof = (n as f64 - p as f64).max(1.0);
+    let chi2_ok = chi2 <= dof + rule.noise_sigmas * (2.0 * dof).sqrt();
+    let ho_ok = match heldout_rms {
+        Some(h) => h * h <= 1.0 + rule.noise_sigmas * (2.0 / fitted.heldout.len() as f64).sqrt(),
+        None => true,
+    };
+    let versus = |r: &ModelScore| (r.bic - bic, r.heldout_rms.zip(heldout_rms).map(|(a, b)| a / b.max(1e-12)));
+    let (delta_bic, heldout_gain) = reference.map_or((0.0, None), versus);
+    let (delta_bic_vs_baseline, heldout_gain_vs_baseline) = baseline.map_or((0.0, None), versus);
+    let nb = fitted.layout.baseline.len();
+    let mut implausible = Vec::new();
+    let mut j = nb;
+    for (c, ps) in &fitted.layout.candidates {
+        let k = ps.len();
+        implausible.extend(c.implausible(ps, &fitted.fit.theta[j..j + k], &fitted.fit.at_bound[j..j + k], cctx));
+        j += k;
+    }
+    let accepted = reference.is_some()
+        && implausible.is_empty()
+        && delta_bic > rule.min_delta_bic
+        && heldout_gain.is_some_and(|g| g > rule.min_heldout_gain);
+    let names = fitted.layout.names();
+    let parameters = names
+        .into_iter()
+        .enumerate()
+        .map(|(i, (name, unit))| ParameterEstimate {
+            name,
+            unit,
+            value: fitted.fit.theta[i],
+            std: fitted.fit.std[i],
+            at_bound: fitted.fit.at_bound[i],
+        })
+        .collect();
+    let explanation = if candidates.is_empty() {
+        "the calibrated baseline".to_string()
+    } else {
+        fitted
+            .layout
+            .candidate_values(&fitted.fit.theta)
+            .iter()
+            .map(|(c, ps, v)| c.explain(ps, v))
+            .collect::<Vec<_>>()
+            .join("; and ")
+    };
+    ModelScore {
+        label,
+        candidates,
+        parameters,
+        chi2,
+        n_features: n,
+        n_parameters: p,
+        train_rms: (chi2 / nf).sqrt(),
+        heldout_rms,
+        heldout_features: fitted.heldout.len(),
+        bic,
+        aicc,
+        delta_bic,
+        heldout_gain,
+        accepted,
+        implausible,
+        delta_bic_vs_baseline,
+        heldout_gain_vs_baseline,
+        consistent_with_noise: chi2_ok && ho_ok,
+        explanation,
+        evaluations: fitted.solves,
+    }
+}
+
+/// The other explanations the data cannot tell from `chosen` (the ambiguity rule), best first.
+pub fn alternatives<'a>(
+    chosen: &ModelScore,
+    models: &[(&'a Fitted, &'a ModelScore)],
+    rule: &AcceptanceRule,
+) -> Vec<(&'a Fitted, &'a ModelScore)> {
+    let mut out: Vec<(&Fitted, &ModelScore)> = models
+        .iter()
+        .copied()
+        .filter(|(_, s)| {
+            s.label != chosen.label
+                && s.implausible.is_empty()
+                && !chosen.candidates.iter().all(|c| s.candidates.contains(c))
+                && s.delta_bic_vs_baseline > rule.min_delta_bic
+                && s.heldout_gain_vs_baseline.is_some_and(|g| g > rule.min_heldout_gain)
+                && s.bic - chosen.bic < rule.min_delta_bic
+        })
+        .collect();
+    out.sort_by(|a, b| a.1.bic.total_cmp(&b.1.bic).then_with(|| a.1.label.cmp(&b.1.label)));
+    // an alternative that only adds to another alternative is a refinement of it, not a separate explanation
+    let keep: Vec<bool> = out
+        .iter()
+        .map(|(_, s)| {
+            !out.iter().any(|(_, o)| {
+                o.label != s.label
+                    && o.candidates.len() < s.candidates.len()
+                    && o.candidates.iter().all(|c| s.candidates.contains(c))
+            })
+        })
+        .collect();
+    out.into_iter().zip(keep).filter(|(_, k)| *k).map(|(m, _)| m).collect()
+}
+
+/// The acceptance and ambiguity rules in words.
+pub fn rule_text(problem: &ReconcileProblem) -> String {
+    let r = &problem.options.acceptance;
+    format!(
+        "a candidate is accepted when BIC(baseline) − BIC(candidate) > {} and the held-out RMS error falls by more than \
+         {}× against the calibrated baseline, and its fitted values are physically plausible (no parameter on a \
+         search bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the lowest BIC of the \
+         accepted wins; when it is not consistent with noise (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + \
+         {}·√(2/n)), pairs of the {} best candidates are tried and accepted by the same rule against it; another \
+         accepted explanation whose BIC is within {} of the chosen one's (and that is not the chosen one plus more) \
+         makes the verdict \"A or B\"; nothing accepted = no missing physics claimed",
+        r.min_delta_bic, r.min_heldout_gain, r.noise_sigmas, r.noise_sigmas, problem.options.pair_pool, r.min_delta_bic
+    )
+}
+
+fn names(cs: &[Candidate]) -> String {
+    cs.iter().map(|c| c.description()).collect::<Vec<_>>().join(" together with ")
+}
+
+/// The conclusion in plain words.
+pub fn verdict(
+    base: &ModelScore,
+    chosen: Option<(&[Candidate], &ModelScore)>,
+    alternatives: &[(&Fitted, &ModelScore)],
+    discriminating: Option<&str>,
+    ranked: &[ModelScore],
+    checks: &[DirectionCheck],
+) -> String {
+    let ho = |s: &ModelScore| s.heldout_rms.map_or("n/a".to_string(), |h| format!("{h:.2}"));
+    let mut v = match chosen {
+        Some((cs, s)) if !alternatives.is_empty() => {
+            let alts: Vec<String> = alternatives
+                .iter()
+                .map(|(_, a)| {
+                    format!("{} (ΔBIC {:.1}; fitted: {})", names(&a.candidates), a.bic - s.bic, a.explanation)
+                })
+                .collect();
+            format!(
+                "Missing physics found, but the data cannot tell which: {} or {}. Best: {} (fitted: {}; held-out RMS {} → \
+                 {}, ΔBIC = {:.1} against the baseline). No single one of them is claimed.{}",
+                names(cs),
+                alts.join(" or "),
+                s.label,
+                s.explanation,
+                ho(base),
+                ho(s),
+                base.bic - s.bic,
+                discriminating.map_or(String::new(), |d| format!(" To tell them apart: {d}."))
+            )
+        }
+        Some((cs, s)) => format!(
+            "Missing physics found: {}. Fitted: {}. Held-out RMS error {} → {} (×{:.1}), ΔBIC = {:.1}; the residuals \
+             {} consistent with the measurement noise (χ²/n = {:.2}).",
+            names(cs),
+            s.explanation,
+            ho(base),
+            ho(s),
+            base.heldout_rms.zip(s.heldout_rms).map_or(f64::NAN, |(a, b)| a / b),
+            base.bic - s.bic,
+            if s.consistent_with_noise { "are" } else { "are not yet" },
+            s.chi2 / s.n_features.max(1) as f64,
+        ),
+        None if base.consistent_with_noise => format!(
+            "No missing physics: the calibrated baseline explains the measurements within their noise (χ²/n = {:.2}, \
+             held-out RMS {}).",
+            base.chi2 / base.n_features.max(1) as f64,
+            ho(base)
+        ),
+        None => {
+            let best = ranked.first().map_or("none fitted".to_string(), |b| {
+                format!(
+                    "best: {} with ΔBIC = {:.1}, held-out ×{:.2}{}",
+                    b.label,
+                    b.delta_bic,
+                    b.heldout_gain.unwrap_or(f64::NAN),
+                    if b.implausible.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", not an explanation: {}", b.implausible.join("; "))
+                    }
+                )
+            });
+            format!(
+                "No candidate in the library explains the mismatch beyond noise ({best}); the mismatch remains \
+                 unexplained (baseline χ²/n = {:.2}, held-out RMS {}). No physics is claimed.",
+                base.chi2 / base.n_features.max(1) as f64,
+                ho(base)
+            )
+        }
+    };
+    let implausible: Vec<String> = ranked
+        .iter()
+        .filter(|s| !s.implausible.is_empty() && s.delta_bic_vs_baseline > 10.0 && s.candidates.len() == 1)
+        .take(3)
+        .map(|s| format!("{} ({})", s.label, s.implausible.join("; ")))
+        .collect();
+    if !implausible.is_empty() && chosen.is_none() {
+        v.push_str(&format!(
+            " Fits that improve the numbers but are not physical explanations: {}.",
+            implausible.join(", ")
+        ));
+    }
+    let contradicted: Vec<&str> =
+        checks.iter().filter(|d| d.direction == Direction::Contradicts).map(|d| d.candidate.name()).collect();
+    if !contradicted.is_empty() {
+        v.push_str(&format!(
+            " The data contradict {}: added to the baseline, that physics moves the model away from the measurements \
+             where it misses, and re-calibration does not turn it into an explanation (see direction_checks).",
+            contradicted.join(", ")
+        ));
+    }
+    v
+}
