@@ -25,6 +25,9 @@ pub struct BarSpec {
     /// Section used for bending (given A, I, or computed from D).
     pub section: Section,
     pub material: Material,
+    /// A hole along the whole bar (coolant) already accounted for in `section` [m]; 0 if none. A partial bore
+    /// ([`BoreSpec`]) wider than it removes only the difference.
+    pub coolant_hole_diameter_m: f64,
 }
 
 /// One stretch of the clamp.
@@ -114,6 +117,7 @@ impl BoringBar {
                     shear_coefficient: Section::cowper_solid_circle(0.33),
                 },
                 material: Material { youngs_modulus_pa: 2.0e11, density_kg_m3: 7860.0, poisson_ratio: 0.33 },
+                coolant_hole_diameter_m: 0.0,
             },
             clamp: ClampSpec::Winkler { segments: vec![ClampSegment { length_m: 0.105, winkler_modulus_n_m2 }] },
             theory: BeamTheory::EulerBernoulli,
@@ -280,8 +284,15 @@ impl BoringBar {
             ));
         }
         let di = bore.inner_diameter_m;
-        let hole_a = std::f64::consts::PI / 4.0 * di * di;
-        let hole_i = std::f64::consts::PI / 64.0 * di.powi(4);
+        let d0 = b.coolant_hole_diameter_m;
+        if di <= d0 {
+            return Err(BeamError::invalid(
+                "bore.inner_diameter_m",
+                format!("{di} m is not wider than the bar's coolant hole ({d0} m)"),
+            ));
+        }
+        let hole_a = std::f64::consts::PI / 4.0 * (di * di - d0 * d0);
+        let hole_i = std::f64::consts::PI / 64.0 * (di.powi(4) - d0.powi(4));
         let hollow = Section {
             area_m2: b.section.area_m2 - hole_a,
             second_moment_m4: b.section.second_moment_m4 - hole_i,

@@ -56,6 +56,8 @@ pub struct CandidateContext {
     pub all_winkler: bool,
     pub baseline_timoshenko: bool,
     pub any_bore: bool,
+    /// Largest coolant hole (along the whole bar) over the records [m]; 0 if none.
+    pub coolant_hole_m: f64,
     /// Largest beam mass over the records [kg].
     pub bar_mass_max_kg: f64,
     pub diameter_m: f64,
@@ -362,17 +364,19 @@ impl Candidate {
             }
             Candidate::HollowWithBalls => {
                 if c.any_bore {
-                    return Err("the baseline bar already has a bore".into());
+                    return Err("the baseline bar already has a partial bore (cavity)".into());
                 }
+                // a coolant hole along the bar is enlarged: the bore starts just wider than it
+                let lo = (0.1 * d).max(1.05 * c.coolant_hole_m);
                 vec![
                     ParamDef {
                         name: "inner_diameter_m",
                         unit: "m",
-                        min: 0.1 * d,
+                        min: lo,
                         max: 0.8 * d,
                         scale: Scale::Linear,
-                        starts: lin_starts(0.1 * d, 0.8 * d, &[0.3, 0.7]),
-                        null: 0.1 * d,
+                        starts: lin_starts(lo, 0.8 * d, &[0.3, 0.7]),
+                        null: lo,
                     },
                     ParamDef {
                         name: "ball_fill",

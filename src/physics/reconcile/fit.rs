@@ -54,7 +54,9 @@ pub fn to_u(b: &Bound, x: f64) -> f64 {
         Scale::Log => (x.ln() - b.min.ln()) / (b.max.ln() - b.min.ln()),
     };
     let t = t.clamp(START_MARGIN, 1.0 - START_MARGIN);
-    (2.0 * t - 1.0).asin()
+    // One period up (the transform is 2π-periodic): MINPACK's trust region starts at `factor·‖u‖`, so a start at
+    // u = 0 — the middle of the range, e.g. 1e11 in [1e9, 1e13] on a log axis — would never move.
+    (2.0 * t - 1.0).asin() + 2.0 * std::f64::consts::PI
 }
 
 /// The outcome of one fit.

@@ -27,6 +27,7 @@ use super::problem::{
 use crate::physics::beam::{
     BeamTheory, BoreSpec, BoringBar, ClampSegment, ClampSpec, MAX_MODES, ModalSolution, PointMassSpec,
 };
+use crate::physics::signal::Lowpass;
 use crate::physics::{Cancel, beam::BeamError};
 
 /// Bounds of one entry of the parameter vector.
@@ -141,6 +142,46 @@ pub struct PredictedModes {
     pub damping: Vec<f64>,
     /// |gain| of the measurement chain at each mode.
     pub chain_gain: Vec<f64>,
+    /// The entry is the alias of a mode above the Nyquist frequency folded into the band (it may or may not be seen:
+    /// matching it is optional, and only its frequency is compared).
+    pub alias: Vec<bool>,
+}
+
+impl PredictedModes {
+    /// Appends the aliases of modes above the Nyquist frequency of a record sampled at `fs` behind the declared
+    /// low-pass `lp` (when the filter leaves more than −60 dB of them), then sorts all entries by frequency. An alias
+    /// at f_a = |f − fs·round(f/fs)| keeps the mode's decay rate (ζ_a = ζ f/f_a) and reaches H1 weighted by
+    /// |G(f)/G(f_a)| (the force's own spectrum ratio is taken as 1).
+    fn with_aliases(mut self, fs: f64, lp: &Lowpass) -> Self {
+        let n = self.frequency_hz.len();
+        for k in 0..n {
+            let f = self.frequency_hz[k];
+            if f <= 0.5 * fs {
+                continue;
+            }
+            let g = lp.response(f).norm();
+            let fa = (f - fs * (f / fs).round()).abs();
+            if g < 1e-3 || fa < 0.02 * fs {
+                continue;
+            }
+            let ga = lp.response(fa).norm().max(1e-12);
+            self.frequency_hz.push(fa);
+            self.modal_constant.push(self.modal_constant[k]);
+            self.damping.push((self.damping[k] * f / fa).min(0.9));
+            self.chain_gain.push(self.chain_gain[k] * g / ga);
+            self.alias.push(true);
+        }
+        let mut idx: Vec<usize> = (0..self.frequency_hz.len()).collect();
+        idx.sort_by(|&a, &b| self.frequency_hz[a].total_cmp(&self.frequency_hz[b]));
+        let pick = |v: &Vec<f64>| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        PredictedModes {
+            frequency_hz: pick(&self.frequency_hz),
+            modal_constant: pick(&self.modal_constant),
+            damping: pick(&self.damping),
+            chain_gain: pick(&self.chain_gain),
+            alias: idx.iter().map(|&i| self.alias[i]).collect(),
+        }
+    }
 }
 
 /// Measured-mode → model-mode assignment, per record.
@@ -154,6 +195,13 @@ const SKIP_COST: f64 = 0.25;
 /// Order-preserving assignment of measured frequencies to model frequencies minimising Σ ln²(ratio) plus
 /// [`SKIP_COST`] per skipped model mode.
 pub fn match_modes(measured_hz: &[f64], model_hz: &[f64]) -> Vec<usize> {
+    match_modes_optional(measured_hz, model_hz, &[])
+}
+
+/// [`match_modes`] where model modes flagged in `optional` (aliases) cost nothing when skipped.
+pub fn match_modes_optional(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec<usize> {
+    let skip = |j: usize| if optional.get(j).copied().unwrap_or(false) { 0.0 } else { SKIP_COST };
+    let skips = |a: usize, b: usize| (a..b).map(skip).sum::<f64>();
     let (n, m) = (measured_hz.len(), model_hz.len());
     if n == 0 {
         return Vec::new();
@@ -175,14 +223,14 @@ pub fn match_modes(measured_hz: &[f64], model_hz: &[f64]) -> Vec<usize> {
     let mut cost = vec![vec![inf; m]; n];
     let mut from = vec![vec![0usize; m]; n];
     for (j, c) in cost[0].iter_mut().enumerate() {
-        *c = d(0, j) + SKIP_COST * j as f64;
+        *c = d(0, j) + skips(0, j);
     }
     for i in 1..n {
         for j in i..m {
             let mut best = inf;
             let mut arg = 0;
             for (jp, &prev) in cost[i - 1].iter().enumerate().take(j).skip(i - 1) {
-                let c = prev + SKIP_COST * (j - jp - 1) as f64;
+                let c = prev + skips(jp + 1, j);
                 if c < best {
                     best = c;
                     arg = jp;
@@ -362,7 +410,9 @@ impl<'a> Evaluator<'a> {
     }
 
     fn model_modes(&self, r: usize) -> usize {
-        (self.measured[r].modes.len() + 1).max(self.baseline.modes).min(MAX_MODES)
+        // two more where aliases of modes above the Nyquist frequency may fold into the band
+        let extra = if self.records[r].acquisition().is_some() { 2 } else { 0 };
+        ((self.measured[r].modes.len() + 1).max(self.baseline.modes) + extra).min(MAX_MODES)
     }
 
     /// Damping ratio of bar mode k under `theta`.
@@ -441,7 +491,7 @@ impl<'a> Evaluator<'a> {
         let bars = self.solve_bars(theta)?;
         let ext = self.layout.extension(theta, self.options);
         let mut out = Vec::with_capacity(bars.len());
-        for b in bars.iter() {
+        for (r, b) in bars.iter().enumerate() {
             let Some(b) = b else {
                 out.push(None);
                 continue;
@@ -461,6 +511,7 @@ impl<'a> Evaluator<'a> {
                             })
                             .collect(),
                         chain_gain: cm.iter().map(|m| chain_gain(&ext, m.frequency_hz, self.options)).collect(),
+                        alias: vec![false; cm.len()],
                     }
                 }
                 _ => {
@@ -470,8 +521,13 @@ impl<'a> Evaluator<'a> {
                         frequency_hz: f,
                         modal_constant: (0..n).map(|k| b.phi_sensor[k] * b.phi_impact[k]).collect(),
                         damping: zeta,
+                        alias: vec![false; n],
                     }
                 }
+            };
+            let p = match self.records[r].acquisition() {
+                Some((fs, lp)) => p.with_aliases(fs, &lp),
+                None => p,
             };
             out.push(Some(p));
         }
@@ -488,7 +544,7 @@ impl<'a> Evaluator<'a> {
             .map(|(m, p)| {
                 let meas: Vec<f64> = m.modes.iter().map(|x| x.frequency_hz).collect();
                 match p {
-                    Some(p) => match_modes(&meas, &p.frequency_hz),
+                    Some(p) => match_modes_optional(&meas, &p.frequency_hz, &p.alias),
                     None => (0..meas.len()).collect(),
                 }
             })
@@ -529,6 +585,11 @@ impl<'a> Evaluator<'a> {
                 ReconcileError::Numerical(format!("record {} was not solved for this feature", f.record))
             })?;
             let j = matching[f.record][f.mode];
+            // a measured mode matched to an alias tells its frequency only
+            if p.alias[j] && f.kind != FeatureKind::Frequency {
+                out.push(f.measured);
+                continue;
+            }
             let z0 = || base.get(&(self.config_of[f.record], j)).copied().unwrap_or(p.damping[j]);
             let v = match f.kind {
                 FeatureKind::Frequency => p.frequency_hz[j],
@@ -597,7 +658,10 @@ impl<'a> Evaluator<'a> {
         let items: Vec<(usize, usize, &super::features::Feature)> = which
             .iter()
             .map(|&fi| &self.features.features[fi])
-            .filter(|f| f.kind.is_damping_level() && pred[f.record].is_some())
+            .filter(|f| {
+                f.kind.is_damping_level()
+                    && pred[f.record].as_ref().is_some_and(|p| !p.alias[matching[f.record][f.mode]])
+            })
             .map(|f| (self.config_of[f.record], matching[f.record][f.mode], f))
             .collect();
         let passes = if friction.is_some() { 3 } else { 1 };

@@ -166,6 +166,17 @@ impl DampingModel {
     }
 }
 
+impl RecordInput {
+    /// Sample rate and declared low-pass of a time-series recording (what decides which modes above the Nyquist
+    /// frequency can alias into the band); `None` for derived data, FRFs and recordings without a declared filter.
+    pub fn acquisition(&self) -> Option<(f64, crate::physics::signal::Lowpass)> {
+        use crate::physics::signal::RecordingData;
+        let RecordSource::Recording { recording, .. } = &self.source else { return None };
+        let RecordingData::TimeSeries(ts) = &recording.data else { return None };
+        recording.meta.chain.lowpass.map(|lp| (ts.sample_rate_hz, lp))
+    }
+}
+
 /// Which records (or modes) are kept out of the fit to measure the held-out error.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Validation {

@@ -338,6 +338,7 @@ pub(crate) fn candidate_context(
         all_winkler: recs.iter().all(|r| matches!(r.bar.clamp, ClampSpec::Winkler { .. })),
         baseline_timoshenko: recs.iter().all(|r| r.bar.theory == BeamTheory::Timoshenko),
         any_bore: recs.iter().any(|r| r.bar.bore.is_some()),
+        coolant_hole_m: recs.iter().map(|r| r.bar.bar.coolant_hole_diameter_m).fold(0.0, f64::max),
         bar_mass_max_kg: models.iter().map(|m| m.mass_kg()).fold(0.0, f64::max),
         diameter_m: b0.bar.diameter_m,
         bending_stiffness_n_m2: b0.bar.material.youngs_modulus_pa * b0.bar.section.second_moment_m4,

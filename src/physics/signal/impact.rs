@@ -594,7 +594,15 @@ pub(crate) fn impact(
         m.damping.log_decrement = o.log_decrement.map(|l| l.damping);
         m.damping.hilbert_envelope = o.hilbert.map(|h| h.damping);
         m.damping.parametric = o.parametric.map(|(_, d)| d);
-        m.amplitude_dependence = o.amplitude_dependence.map(|mut a| {
+        // The windows of the time-domain envelope are trusted only where that envelope reproduces the H1 fit's
+        // damping on the whole decay (within 25 %): a decay of a few dozen samples, or a mode the band filter cannot
+        // isolate, gives windows that describe the filter, not the structure.
+        let fit_zeta = m.damping.modal_fit.as_ref().map(|d| d.damping_ratio);
+        let agrees = match (fit_zeta, m.damping.hilbert_envelope.as_ref()) {
+            (Some(z), Some(h)) => h.valid && (h.damping_ratio / z - 1.0).abs() <= 0.25,
+            _ => false,
+        };
+        m.amplitude_dependence = o.amplitude_dependence.filter(|_| agrees).map(|mut a| {
             a.amplitude_unit = response_ch.quantity.si_unit();
             a
         });

@@ -26,7 +26,9 @@ pub struct BarDoc {
     /// Second moment of area I [m⁴]; default π(D⁴ − d_bore⁴)/64.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub second_moment_m4: Option<f64>,
-    /// Diameter of a bore along the whole bar [m] (coolant hole), used only for the default A and I.
+    /// Diameter of a bore along the whole bar [m] (coolant hole): used for the default A and I, and so that a partial
+    /// bore wider than it (`model.bore`, the hollow-bar candidate) removes only the difference. When `area_m2` and
+    /// `second_moment_m4` are given they must already include the hole.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bore_diameter_m: Option<f64>,
     /// Density ρ [kg/m³].
@@ -213,6 +215,7 @@ pub fn boring_bar(bar: &BarDoc, clamp: &ClampDoc, model: Option<&ModelDoc>) -> R
                 density_kg_m3: bar.density_kg_m3,
                 poisson_ratio: nu,
             },
+            coolant_hole_diameter_m: bore,
         },
         clamp: clamp_spec,
         theory: match m.theory {

@@ -600,6 +600,14 @@ pub struct ModelScoreDoc {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub heldout_gain: Option<f64>,
     pub accepted: bool,
+    /// Why the fitted values are not a physical explanation (empty: plausible); an implausible model is never
+    /// accepted.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub implausible: Vec<String>,
+    /// Against the baseline (for pairs `delta_bic`/`heldout_gain` are against the single they extend).
+    pub delta_bic_vs_baseline: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heldout_gain_vs_baseline: Option<f64>,
     pub consistent_with_noise: bool,
     pub explanation: String,
     pub modal_solves: usize,
@@ -632,6 +640,9 @@ impl From<&ModelScore> for ModelScoreDoc {
             delta_bic: s.delta_bic,
             heldout_gain: s.heldout_gain,
             accepted: s.accepted,
+            implausible: s.implausible.clone(),
+            delta_bic_vs_baseline: s.delta_bic_vs_baseline,
+            heldout_gain_vs_baseline: s.heldout_gain_vs_baseline,
             consistent_with_noise: s.consistent_with_noise,
             explanation: s.explanation.clone(),
             modal_solves: s.evaluations,
@@ -716,6 +727,17 @@ pub struct DirectionCheckDoc {
 pub struct ReconcileResultDoc {
     pub verdict: String,
     pub chosen: Vec<String>,
+    /// Other explanations the data cannot tell from `chosen` (each a list of candidate names): the answer is "chosen
+    /// or one of these".
+    pub ambiguous_with: Vec<Vec<String>>,
+    /// The measurement that would best tell `chosen` from `ambiguous_with`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discriminating_measurement: Option<String>,
+    /// Records left out (analysis failed, double hit, saturated sensor …) with the reason.
+    pub skipped: Vec<SkippedDoc>,
+    /// How the records of each configuration (repeat hits of one set-up) agree.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub configuration_notes: Vec<String>,
     pub findings: Vec<String>,
     pub unexplained: Vec<String>,
     pub validation: String,
@@ -740,6 +762,14 @@ impl From<&ReconcileReport> for ReconcileResultDoc {
         ReconcileResultDoc {
             verdict: r.verdict.clone(),
             chosen: r.chosen.iter().map(|c| c.name().to_string()).collect(),
+            ambiguous_with: r
+                .ambiguous_with
+                .iter()
+                .map(|cs| cs.iter().map(|c| c.name().to_string()).collect())
+                .collect(),
+            discriminating_measurement: r.discriminating_measurement.clone(),
+            skipped: r.skipped.iter().map(|s| SkippedDoc { label: s.name.clone(), reason: s.reason.clone() }).collect(),
+            configuration_notes: r.configuration_notes.clone(),
             findings: r.findings.clone(),
             unexplained: r.unexplained.clone(),
             validation: r.validation.clone(),
