@@ -15,8 +15,8 @@
 //!    physics moves the model toward the measurements at all (how a claim like "it is shear" is tested).
 //! 6. [`report`], [`present`], [`plots`] — *report*: ranked candidates, verdict, before/after, SVG plots.
 //!
-//! [`truth`] holds the independent corpus generator (own finite elements, hammer simulation, sensor chain) used to
-//! prove the method on concealed effects.
+//! The independent corpus generators that prove the method on concealed effects live outside the shipped library,
+//! in `tests/support/truth/` (development corpus) and `tests/blind/` (the blind exam).
 //!
 //! Pure numerics: no I/O, no serde, no async. Deterministic: parallel work is collected in index order and every
 //! random number comes from a seeded generator.
@@ -35,7 +35,6 @@ pub mod problem;
 pub mod report;
 pub mod run;
 pub mod select;
-pub mod truth;
 
 pub use candidates::{Candidate, Extension};
 pub use problem::{

@@ -1,4 +1,4 @@
-//! The truth model's own finite elements: shares no code with the fitting path (which solves the exact dynamic
+//! The development corpus's own finite elements: shares no code with the fitting path (which solves the exact dynamic
 //! stiffness model) nor with `physics::beam::fem`.
 //!
 //! Two-node beam elements: cubic Hermite (Euler–Bernoulli) or the interdependent-interpolation Timoshenko element
@@ -46,8 +46,11 @@ pub struct TruthBar {
     pub masses: Vec<(f64, f64, f64)>,
     /// Rotational spring at the mouth [N·m/rad] (with a rigid clamp: the mouth is pinned to it).
     pub mouth_spring_n_m_rad: Option<f64>,
-    /// Bore: inner diameter, start from the tip, length [m]; the section loses the hole (A, I of a circle).
+    /// Bore: inner diameter, start from the tip, length [m]; the section loses the hole (A, I of a circle) beyond the
+    /// coolant hole it enlarges.
     pub bore: Option<(f64, f64, f64)>,
+    /// A hole along the whole bar, already taken out of `area_m2` and `second_moment_m4` [m] (0: none).
+    pub coolant_hole_m: f64,
     /// Base (machine) mass [kg] and spring [N/m] carrying the clamp.
     pub base: Option<(f64, f64)>,
 }
@@ -93,8 +96,9 @@ impl TruthBar {
         if let Some((di, start, len)) = self.bore {
             let d_tip = self.tip_z() - z;
             if d_tip > start && d_tip < start + len {
-                let a = std::f64::consts::PI / 4.0 * di * di;
-                let i = std::f64::consts::PI / 64.0 * di.powi(4);
+                let d0 = self.coolant_hole_m;
+                let a = std::f64::consts::PI / 4.0 * (di * di - d0 * d0);
+                let i = std::f64::consts::PI / 64.0 * (di.powi(4) - d0.powi(4));
                 return (self.area_m2 - a, self.second_moment_m4 - i);
             }
         }
