@@ -23,57 +23,29 @@ use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use rayon::prelude::*;
 use serde_json::Value;
 use support::adapter::{MemoryFiles, reconcile_job};
+use support::scoring::{Outcome, table};
 use support::truth::devset::{EFFECTS, dev_set};
 
 /// Seeds of the effect sets (every effect once per seed) and of the controls.
 const EFFECT_SEEDS: [u64; 2] = [11, 12];
 const CONTROL_SEEDS: [u64; 6] = [1, 2, 3, 4, 5, 6];
 
-/// One set's outcome.
-#[derive(Debug, Clone)]
-pub struct Outcome {
-    pub effect: Option<&'static str>,
-    pub seed: u64,
-    pub chosen: Vec<String>,
-    pub alternatives: Vec<Vec<String>>,
-    pub skipped: usize,
-    pub seconds: f64,
-    pub truth: String,
-    pub verdict: String,
-    pub error: Option<String>,
-}
-
-impl Outcome {
-    fn contains(&self, e: &str) -> bool {
-        self.chosen.iter().any(|c| c == e) || self.alternatives.iter().any(|a| a.iter().any(|c| c == e))
-    }
-
-    /// `named`, `wrong`, `missed` for effect sets; `clean` / `claimed` for controls.
-    pub fn class(&self) -> &'static str {
-        match (self.effect, &self.error) {
-            (_, Some(_)) => "failed",
-            (None, _) if self.chosen.is_empty() => "clean",
-            (None, _) => "claimed",
-            (Some(e), _) if self.contains(e) => "named",
-            (Some(_), _) if self.chosen.is_empty() => "missed",
-            (Some(_), _) if self.alternatives.is_empty() => "wrong",
-            (Some(_), _) => "wrong_in_ambiguity",
-        }
-    }
-}
-
 fn run(effect: Option<&'static str>, seed: u64) -> Outcome {
     let t = Instant::now();
     let set = dev_set(effect, seed).expect("dev set");
     let job = reconcile_job(&set.manifest, "");
     let outcome = |chosen, alternatives, skipped, verdict, error| Outcome {
-        effect,
+        effect: effect.map(str::to_string),
         seed,
         chosen,
         alternatives,
         skipped,
         seconds: t.elapsed().as_secs_f64(),
-        truth: format!("{}{}", set.truth, if set.bad.is_empty() { String::new() } else { format!(" (bad: {:?})", set.bad) }),
+        truth: format!(
+            "{}{}",
+            set.truth,
+            if set.bad.is_empty() { String::new() } else { format!(" (bad: {:?})", set.bad) }
+        ),
         verdict,
         error,
     };
@@ -97,49 +69,6 @@ fn run(effect: Option<&'static str>, seed: u64) -> Outcome {
     }
 }
 
-/// Print the per-effect table and return (named rate, wrong-alone count, clean rate).
-pub fn table(outcomes: &[Outcome], effects: &[&'static str]) -> (f64, usize, f64) {
-    for o in outcomes {
-        println!(
-            "  {:<28} seed {:<4} {:<18} chosen {:<40} or {:<40} skipped {} {:>6.1} s  truth: {}{}",
-            o.effect.unwrap_or("control"),
-            o.seed,
-            o.class(),
-            format!("{:?}", o.chosen),
-            format!("{:?}", o.alternatives),
-            o.skipped,
-            o.seconds,
-            o.truth,
-            o.error.as_ref().map_or(String::new(), |e| format!("  ERROR {e}"))
-        );
-    }
-    println!("| concealed effect | sets | named | wrong (alone) | missed |");
-    println!("|---|---|---|---|---|");
-    let (mut named, mut sets, mut wrong) = (0, 0, 0);
-    for e in effects {
-        let mine: Vec<&Outcome> = outcomes.iter().filter(|o| o.effect == Some(*e)).collect();
-        let n = mine.iter().filter(|o| o.class() == "named").count();
-        let w = mine.iter().filter(|o| o.class() == "wrong").count();
-        let m = mine.len() - n - w;
-        println!("| {e} | {} | {n} | {w} | {m} |", mine.len());
-        named += n;
-        wrong += w;
-        sets += mine.len();
-    }
-    let controls: Vec<&Outcome> = outcomes.iter().filter(|o| o.effect.is_none()).collect();
-    let clean = controls.iter().filter(|o| o.class() == "clean").count();
-    println!("| control (no missing physics) | {} | {clean} clean | {} claimed | — |", controls.len(), controls.len() - clean);
-    let named_rate = named as f64 / sets.max(1) as f64;
-    let clean_rate = clean as f64 / controls.len().max(1) as f64;
-    println!(
-        "named {named}/{sets} = {:.1} %, wrong alone {wrong}, controls clean {clean}/{} = {:.1} %",
-        100.0 * named_rate,
-        controls.len(),
-        100.0 * clean_rate
-    );
-    (named_rate, wrong, clean_rate)
-}
-
 #[test]
 fn development_corpus_names_the_effects_and_keeps_controls_clean() {
     let mut jobs: Vec<(Option<&'static str>, u64)> = Vec::new();
@@ -160,4 +89,23 @@ fn development_corpus_names_the_effects_and_keeps_controls_clean() {
         assert_eq!(wrong, 0, "a wrong effect was named alone");
         assert!(clean >= 1.0, "a control claimed missing physics");
     }
+}
+
+/// `BORESIM_DUMP_DEV=effect:seed:dir cargo test --test reconcile_corpus dump` writes one development set (CSV files,
+/// `manifest.json` and the job document `job.json`) to `dir`, to inspect it with `boresim analyze` / `reconcile`.
+#[test]
+fn dump() {
+    let Ok(spec) = std::env::var("BORESIM_DUMP_DEV") else { return };
+    let parts: Vec<&str> = spec.splitn(3, ':').collect();
+    let effect = EFFECTS.iter().copied().find(|e| *e == parts[0]);
+    let set = dev_set(effect, parts[1].parse().unwrap()).unwrap();
+    let dir = std::path::Path::new(parts[2]);
+    std::fs::create_dir_all(dir).unwrap();
+    for (name, bytes) in &set.files {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    std::fs::write(dir.join("manifest.json"), serde_json::to_string_pretty(&set.manifest).unwrap()).unwrap();
+    std::fs::write(dir.join("job.json"), serde_json::to_string_pretty(&reconcile_job(&set.manifest, "")).unwrap())
+        .unwrap();
+    println!("{}: {} (bad {:?})", dir.display(), set.truth, set.bad);
 }

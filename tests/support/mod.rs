@@ -3,4 +3,5 @@
 #![allow(dead_code)]
 
 pub mod adapter;
+pub mod scoring;
 pub mod truth;

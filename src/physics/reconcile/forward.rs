@@ -145,42 +145,42 @@ pub struct PredictedModes {
     /// The entry is the alias of a mode above the Nyquist frequency folded into the band (it may or may not be seen:
     /// matching it is optional, and only its frequency is compared).
     pub alias: Vec<bool>,
+    /// The entry may be matched to a measured mode (empty: every entry).
+    pub visible: Vec<bool>,
 }
 
 impl PredictedModes {
-    /// Appends the aliases of modes above the Nyquist frequency of a record sampled at `fs` behind the declared
-    /// low-pass `lp` (when the filter leaves more than −60 dB of them), then sorts all entries by frequency. An alias
-    /// at f_a = |f − fs·round(f/fs)| keeps the mode's decay rate (ζ_a = ζ f/f_a) and reaches H1 weighted by
-    /// |G(f)/G(f_a)| (the force's own spectrum ratio is taken as 1).
+    /// Appends one alias slot per mode, after the modes themselves, for a record sampled at `fs` behind the declared
+    /// low-pass `lp`: slot n + k is always the alias of mode k, so the number of entries and every entry's meaning
+    /// stay fixed while parameters move (a matching computed at one θ stays valid at the next, and an alias may cross
+    /// a mode). The alias of a mode above the Nyquist frequency lies at f_a = |f − fs·round(f/fs)| (continuous in f:
+    /// below Nyquist it is the mode itself), keeps the mode's decay rate (ζ_a = ζ f/f_a) and reaches H1 weighted by
+    /// |G(f)/G(f_a)| (the force's own spectrum ratio is taken as 1). Only aliases that could be seen — of a mode above
+    /// Nyquist, away from the fold, above −40 dB of that weight — are offered to the matching (`visible`).
     fn with_aliases(mut self, fs: f64, lp: &Lowpass) -> Self {
         let n = self.frequency_hz.len();
+        self.visible = vec![true; n];
         for k in 0..n {
             let f = self.frequency_hz[k];
-            if f <= 0.5 * fs {
-                continue;
-            }
-            let g = lp.response(f).norm();
-            let fa = (f - fs * (f / fs).round()).abs();
-            if g < 1e-3 || fa < 0.02 * fs {
-                continue;
-            }
-            let ga = lp.response(fa).norm().max(1e-12);
+            let fa = (f - fs * (f / fs).round()).abs().max(1e-6 * fs);
+            let weight = lp.response(f).norm() / lp.response(fa).norm().max(1e-12);
+            self.visible.push(f > 0.5 * fs && fa >= 0.02 * fs && weight >= 1e-2);
             self.frequency_hz.push(fa);
             self.modal_constant.push(self.modal_constant[k]);
             self.damping.push((self.damping[k] * f / fa).min(0.9));
-            self.chain_gain.push(self.chain_gain[k] * g / ga);
+            self.chain_gain.push(self.chain_gain[k] * weight);
             self.alias.push(true);
         }
-        let mut idx: Vec<usize> = (0..self.frequency_hz.len()).collect();
-        idx.sort_by(|&a, &b| self.frequency_hz[a].total_cmp(&self.frequency_hz[b]));
-        let pick = |v: &Vec<f64>| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-        PredictedModes {
-            frequency_hz: pick(&self.frequency_hz),
-            modal_constant: pick(&self.modal_constant),
-            damping: pick(&self.damping),
-            chain_gain: pick(&self.chain_gain),
-            alias: idx.iter().map(|&i| self.alias[i]).collect(),
-        }
+        self
+    }
+
+    /// Measured → model assignment over the entries the matching may use (modes, and aliases that could be seen).
+    fn matching_of(&self, measured_hz: &[f64]) -> Vec<usize> {
+        let usable: Vec<usize> =
+            (0..self.frequency_hz.len()).filter(|&j| self.visible.get(j).copied().unwrap_or(true)).collect();
+        let hz: Vec<f64> = usable.iter().map(|&j| self.frequency_hz[j]).collect();
+        let opt: Vec<bool> = usable.iter().map(|&j| self.alias[j]).collect();
+        match_modes_optional(measured_hz, &hz, &opt).into_iter().map(|j| usable[j]).collect()
     }
 }
 
@@ -198,8 +198,22 @@ pub fn match_modes(measured_hz: &[f64], model_hz: &[f64]) -> Vec<usize> {
     match_modes_optional(measured_hz, model_hz, &[])
 }
 
-/// [`match_modes`] where model modes flagged in `optional` (aliases) cost nothing when skipped.
+/// Extra cost of matching a measured mode to an alias rather than a mode (in ln² units, a 2 % frequency error):
+/// a measured line is taken for an alias only when no mode of the model is near it.
+const ALIAS_COST: f64 = 4e-4;
+
+/// [`match_modes`] where model entries flagged in `optional` (aliases, in any order) cost nothing when skipped and
+/// [`ALIAS_COST`] when matched; the entries are matched in ascending frequency and the indices returned are the
+/// entries' own.
 pub fn match_modes_optional(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..model_hz.len()).collect();
+    order.sort_by(|&a, &b| model_hz[a].total_cmp(&model_hz[b]));
+    let sorted: Vec<f64> = order.iter().map(|&i| model_hz[i]).collect();
+    let opt: Vec<bool> = order.iter().map(|&i| optional.get(i).copied().unwrap_or(false)).collect();
+    match_sorted(measured_hz, &sorted, &opt).into_iter().map(|j| order[j]).collect()
+}
+
+fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec<usize> {
     let skip = |j: usize| if optional.get(j).copied().unwrap_or(false) { 0.0 } else { SKIP_COST };
     let skips = |a: usize, b: usize| (a..b).map(skip).sum::<f64>();
     let (n, m) = (measured_hz.len(), model_hz.len());
@@ -217,7 +231,10 @@ pub fn match_modes_optional(measured_hz: &[f64], model_hz: &[f64], optional: &[b
             })
             .collect();
     }
-    let d = |i: usize, j: usize| (model_hz[j] / measured_hz[i]).ln().powi(2);
+    let d = |i: usize, j: usize| {
+        (model_hz[j] / measured_hz[i]).ln().powi(2)
+            + if optional.get(j).copied().unwrap_or(false) { ALIAS_COST } else { 0.0 }
+    };
     let inf = f64::INFINITY;
     // cost[i][j]: best cost with measured i on model j (measured 0..i matched, skips below j counted)
     let mut cost = vec![vec![inf; m]; n];
@@ -512,6 +529,7 @@ impl<'a> Evaluator<'a> {
                             .collect(),
                         chain_gain: cm.iter().map(|m| chain_gain(&ext, m.frequency_hz, self.options)).collect(),
                         alias: vec![false; cm.len()],
+                        visible: Vec::new(),
                     }
                 }
                 _ => {
@@ -522,6 +540,7 @@ impl<'a> Evaluator<'a> {
                         modal_constant: (0..n).map(|k| b.phi_sensor[k] * b.phi_impact[k]).collect(),
                         damping: zeta,
                         alias: vec![false; n],
+                        visible: Vec::new(),
                     }
                 }
             };
@@ -544,7 +563,7 @@ impl<'a> Evaluator<'a> {
             .map(|(m, p)| {
                 let meas: Vec<f64> = m.modes.iter().map(|x| x.frequency_hz).collect();
                 match p {
-                    Some(p) => match_modes_optional(&meas, &p.frequency_hz, &p.alias),
+                    Some(p) => p.matching_of(&meas),
                     None => (0..meas.len()).collect(),
                 }
             })

@@ -75,10 +75,21 @@ impl Context<'_> {
 
     /// Fit `layout` on all features from `starts`, then run the validation folds.
     pub fn fit_model(&self, layout: Layout, starts: &[Vec<f64>], null_first: bool) -> Result<Fitted, ReconcileError> {
+        self.fit_model_keep(layout, starts, null_first, 1)
+    }
+
+    /// [`Context::fit_model`] refining the `keep` best scanned starts by Levenberg–Marquardt.
+    pub fn fit_model_keep(
+        &self,
+        layout: Layout,
+        starts: &[Vec<f64>],
+        null_first: bool,
+        keep: usize,
+    ) -> Result<Fitted, ReconcileError> {
         let all: Vec<usize> = (0..self.set.len()).collect();
         let patience = self.problem.options.max_lm_patience;
         let eval = self.evaluator(layout.clone(), self.all_active());
-        let fit = fit_multistart(&eval, &all, starts, 1, null_first, patience)?;
+        let fit = fit_multistart(&eval, &all, starts, keep, null_first, patience)?;
         let residuals = eval.residuals(&fit.theta, &fit.matching, &all)?;
         let profiled = eval.profiled_parameters(&fit.matching, &all);
         let mut solves = eval.solves();
@@ -296,7 +307,8 @@ fn baseline_starts(problem: &ReconcileProblem) -> Vec<Vec<f64>> {
             let belief = u.parameter.belief(&problem.records[0].bar, &problem.baseline);
             let mut l: Vec<f64> = belief.into_iter().collect();
             if u.parameter.is_structural() {
-                let n = 5;
+                // a dense scan: mode matching makes the objective piecewise, with a basin per matching
+                let n = 16;
                 for i in 0..n {
                     let t = (i as f64 + 0.5) / n as f64;
                     l.push(match u.scale {
@@ -310,7 +322,7 @@ fn baseline_starts(problem: &ReconcileProblem) -> Vec<Vec<f64>> {
             l
         })
         .collect();
-    start_grid(&[], &lists, 12)
+    start_grid(&[], &lists, 24)
 }
 
 pub(crate) fn candidate_context(
@@ -594,7 +606,7 @@ pub fn reconcile(
     let ctx = Context { problem, measured: &measured, set: &set, groups, cancel };
 
     let base_layout = Layout { baseline: problem.uncertain.clone(), candidates: Vec::new() };
-    let base = ctx.fit_model(base_layout, &baseline_starts(problem), false)?;
+    let base = ctx.fit_model_keep(base_layout, &baseline_starts(problem), false, 3)?;
     let cctx = candidate_context(problem, &measured, &set, &base);
     let base_score = score("baseline".into(), Vec::new(), &base, None, None, problem, &cctx);
     progress.report(0.15);
@@ -692,6 +704,13 @@ pub fn reconcile(
         &ranked,
         &direction_checks,
     );
+    // The verdict is what a user reads first: a record left out must be visible there, not only in a list.
+    let verdict = if skipped.is_empty() {
+        verdict
+    } else {
+        let list: Vec<String> = skipped.iter().map(|s| format!("'{}' ({})", s.name, s.reason)).collect();
+        format!("{verdict} Skipped as unusable: {}.", list.join("; "))
+    };
     let solves = base.solves
         + fitted_singles.iter().map(|(_, f, _)| f.solves).sum::<usize>()
         + pairs.iter().map(|(_, f, _)| f.solves).sum::<usize>();

@@ -50,6 +50,20 @@ pub enum SignalError {
     #[error("no modes found between {low_hz} Hz and {high_hz} Hz with prominence >= {min_prominence_db} dB")]
     NoModesFound { low_hz: f64, high_hz: f64, min_prominence_db: f64 },
 
+    #[error(
+        "no mode significant against the record's noise floor between {low_hz:.1} Hz and {high_hz:.1} Hz (false-alarm \
+         rate {false_alarm_rate:e} per record; the strongest remaining line reached {best_statistic:.1} against the threshold \
+         {threshold:.1}){note}"
+    )]
+    NoSignificantMode {
+        low_hz: f64,
+        high_hz: f64,
+        false_alarm_rate: f64,
+        best_statistic: f64,
+        threshold: f64,
+        note: String,
+    },
+
     #[error("frequency range [{low_hz}, {high_hz}] Hz: {reason}")]
     InvalidFrequencyRange { low_hz: f64, high_hz: f64, reason: &'static str },
 

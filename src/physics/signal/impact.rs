@@ -510,10 +510,21 @@ pub(crate) fn impact(
         );
     }
     if final_modes.is_empty() {
-        return Err(SignalError::NoModesFound {
+        let note = if id.modes.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; lines set apart as stationary tones or harmonics: {}",
+                id.modes.iter().map(|m| format!("{:.1} Hz", m.pole.frequency_hz)).collect::<Vec<_>>().join(", ")
+            )
+        };
+        return Err(SignalError::NoSignificantMode {
             low_hz: band_hz.0,
             high_hz: band_hz.1,
-            min_prominence_db: 10.0 * id.threshold.log10(),
+            false_alarm_rate: options.false_alarm_rate,
+            best_statistic: id.final_max_statistic,
+            threshold: id.threshold,
+            note,
         });
     }
     let all_poles: Vec<super::modal_id::FittedPole> = final_modes.iter().map(|m| m.0).collect();
@@ -651,6 +662,13 @@ fn stationary(cut: &HitCut, fs: f64, p: &super::modal_id::FittedPole, noise_std:
             return (a_pre > 0.3 * a_post)
                 .then(|| format!("it is present before the hit ({a_pre:.3e} against {a_post:.3e} after it)"));
         }
+        // a weak line: still a tone when it is significantly there before the hit (Rayleigh tail e^(-8) = 3e-4)
+        if a_pre > 4.0 * sd_pre {
+            return Some(format!(
+                "it is present before the hit ({a_pre:.3e}, {:.1} standard errors, against {a_post:.3e} after it)",
+                a_pre / sd_pre
+            ));
+        }
     }
     // 2. over the record: a mode decays as its pole says, a tone keeps its amplitude
     let rest = &cut.response[start..len];
@@ -661,7 +679,19 @@ fn stationary(cut: &HitCut, fs: f64, p: &super::modal_id::FittedPole, noise_std:
     let dt = 2.0 * third as f64 / fs;
     let predicted = (-sigma * dt).exp();
     if predicted >= 0.75 {
-        return None;
+        // The record is too short to show this line decay. At a mains frequency (50 or 60 Hz or a harmonic, within
+        // 0.2 %) it cannot be told from hum and is not taken for a mode; elsewhere it is kept (a lightly damped mode).
+        let f = p.frequency_hz;
+        let mains = [50.0, 60.0].iter().any(|&m| {
+            let k = (f / m).round();
+            (1.0..=8.0).contains(&k) && (f / (k * m) - 1.0).abs() < 2e-3
+        });
+        return mains.then(|| {
+            format!(
+                "it lies at a mains frequency and the record is too short to show it decay (a mode with this pole \
+                 would keep {predicted:.2} of its amplitude over the record): it cannot be told from hum"
+            )
+        });
     }
     let (a1, _) = sinusoid_amplitude(&rest[..third], fs, omega_d, 0.0, noise_std);
     let (a3, sd3) = sinusoid_amplitude(&rest[2 * third..], fs, omega_d, 0.0, noise_std);

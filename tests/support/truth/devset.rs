@@ -213,7 +213,10 @@ pub fn dev_set(effect: Option<&'static str>, seed: u64) -> Result<DevSet, String
             let veer = rng.random::<f64>() < 0.5;
             let rel = uniform(&mut rng, 0.0, 1.0);
             base_veer = Some((mb, if veer { rel } else { -log_uniform(&mut rng, 800.0, 4000.0) }));
-            format!("housing {mb:.2} kg, ζ_b {base_damping:.3}, {}", if veer { "crossing the f1 range" } else { "fixed" })
+            format!(
+                "housing {mb:.2} kg, ζ_b {base_damping:.3}, {}",
+                if veer { "crossing the f1 range" } else { "fixed" }
+            )
         }
         Some("amplitude_dependent_damping") => {
             let coulomb = rng.random::<f64>() < 0.5;
@@ -247,12 +250,15 @@ pub fn dev_set(effect: Option<&'static str>, seed: u64) -> Result<DevSet, String
     // ---- modes per configuration
     let f1_clean: Vec<f64> = lds
         .iter()
-        .map(|&ld| fe::solve(&clean_bar(ld * D, k_true, coolant), 40, 1e5, 1, sensor, impact).map(|m| m.frequency_hz[0]))
+        .map(|&ld| {
+            fe::solve(&clean_bar(ld * D, k_true, coolant), 40, 1e5, 1, sensor, impact).map(|m| m.frequency_hz[0])
+        })
         .collect::<Result<_, _>>()?;
     let base_of = |f1s: &[f64]| -> Option<(f64, f64)> {
         base_veer.map(|(mb, rel)| {
             let fb = if rel >= 0.0 {
-                let (lo, hi) = (f1s.iter().copied().fold(f64::INFINITY, f64::min), f1s.iter().copied().fold(0.0, f64::max));
+                let (lo, hi) =
+                    (f1s.iter().copied().fold(f64::INFINITY, f64::min), f1s.iter().copied().fold(0.0, f64::max));
                 lo * (hi / lo).powf(rel)
             } else {
                 -rel
@@ -326,7 +332,8 @@ pub fn dev_set(effect: Option<&'static str>, seed: u64) -> Result<DevSet, String
             TruthFriction::Linear { gamma_per_m: add / (0.1 * x0) }
         }
     });
-    let bad_at = (rng.random::<f64>() < 1.0 / 7.0).then(|| (rng.random::<f64>() * lds.len() as f64) as usize % lds.len());
+    let bad_at =
+        (rng.random::<f64>() < 1.0 / 7.0).then(|| (rng.random::<f64>() * lds.len() as f64) as usize % lds.len());
     let bad_kind = pick(&mut rng, &["clipped", "no_hit", "double_hit"]);
     let mut bad = Vec::new();
     for (c, &ld) in lds.iter().enumerate() {

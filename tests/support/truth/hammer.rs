@@ -274,7 +274,8 @@ pub fn simulate(modes: &[HammerMode], acq: &Acquisition) -> (Vec<f64>, Vec<f64>)
     butterworth(&mut accel, acq.anti_alias.0, acq.anti_alias.1, fs_hi);
     let mut rng = ChaCha8Rng::seed_from_u64(acq.seed);
     let phase: f64 = 2.0 * PI * rng.random::<f64>();
-    let mut f: Vec<f64> = (0..n).map(|i| force[i * OVER] + acq.dc.0 + acq.force_noise_std * gaussian(&mut rng)).collect();
+    let mut f: Vec<f64> =
+        (0..n).map(|i| force[i * OVER] + acq.dc.0 + acq.force_noise_std * gaussian(&mut rng)).collect();
     let mut a: Vec<f64> = (0..n)
         .map(|i| {
             let t = i as f64 / fs;

@@ -1,0 +1,86 @@
+//! Scoring of a corpus run: one outcome per set, classified, and the per-effect table the README shows.
+//!
+//! An effect set is *named* when the concealed effect is the chosen explanation, part of a chosen pair, or inside an
+//! alternative of an "A or B" verdict; *wrong* when an explanation was claimed alone (no ambiguity) that does not
+//! contain it; *wrong_in_ambiguity* when an "A or B" answer leaves it out; *missed* when nothing was claimed. A control
+//! is *clean* when nothing was claimed. A set whose job failed is *failed*.
+
+/// One set's outcome.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub effect: Option<String>,
+    pub seed: u64,
+    pub chosen: Vec<String>,
+    pub alternatives: Vec<Vec<String>>,
+    pub skipped: usize,
+    pub seconds: f64,
+    pub truth: String,
+    pub verdict: String,
+    pub error: Option<String>,
+}
+
+impl Outcome {
+    pub fn contains(&self, e: &str) -> bool {
+        self.chosen.iter().any(|c| c == e) || self.alternatives.iter().any(|a| a.iter().any(|c| c == e))
+    }
+
+    /// `named`, `wrong`, `missed` for effect sets; `clean` / `claimed` for controls.
+    pub fn class(&self) -> &'static str {
+        match (self.effect.as_deref(), &self.error) {
+            (_, Some(_)) => "failed",
+            (None, _) if self.chosen.is_empty() => "clean",
+            (None, _) => "claimed",
+            (Some(e), _) if self.contains(e) => "named",
+            (Some(_), _) if self.chosen.is_empty() => "missed",
+            (Some(_), _) if self.alternatives.is_empty() => "wrong",
+            (Some(_), _) => "wrong_in_ambiguity",
+        }
+    }
+}
+
+/// Print the per-effect table and return (named rate, wrong-alone count, clean rate).
+pub fn table(outcomes: &[Outcome], effects: &[&str]) -> (f64, usize, f64) {
+    for o in outcomes {
+        println!(
+            "  {:<28} seed {:<4} {:<18} chosen {:<40} or {:<40} skipped {} {:>6.1} s  truth: {}{}",
+            o.effect.as_deref().unwrap_or("control"),
+            o.seed,
+            o.class(),
+            format!("{:?}", o.chosen),
+            format!("{:?}", o.alternatives),
+            o.skipped,
+            o.seconds,
+            o.truth,
+            o.error.as_ref().map_or(String::new(), |e| format!("  ERROR {e}"))
+        );
+    }
+    println!("| concealed effect | sets | named | wrong (alone) | missed |");
+    println!("|---|---|---|---|---|");
+    let (mut named, mut sets, mut wrong) = (0, 0, 0);
+    for e in effects {
+        let mine: Vec<&Outcome> = outcomes.iter().filter(|o| o.effect.as_deref() == Some(*e)).collect();
+        let n = mine.iter().filter(|o| o.class() == "named").count();
+        let w = mine.iter().filter(|o| o.class() == "wrong").count();
+        let m = mine.len() - n - w;
+        println!("| {e} | {} | {n} | {w} | {m} |", mine.len());
+        named += n;
+        wrong += w;
+        sets += mine.len();
+    }
+    let controls: Vec<&Outcome> = outcomes.iter().filter(|o| o.effect.is_none()).collect();
+    let clean = controls.iter().filter(|o| o.class() == "clean").count();
+    println!(
+        "| control (no missing physics) | {} | {clean} clean | {} claimed | — |",
+        controls.len(),
+        controls.len() - clean
+    );
+    let named_rate = named as f64 / sets.max(1) as f64;
+    let clean_rate = clean as f64 / controls.len().max(1) as f64;
+    println!(
+        "named {named}/{sets} = {:.1} %, wrong alone {wrong}, controls clean {clean}/{} = {:.1} %",
+        100.0 * named_rate,
+        controls.len(),
+        100.0 * clean_rate
+    );
+    (named_rate, wrong, clean_rate)
+}
