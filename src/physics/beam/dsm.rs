@@ -415,6 +415,12 @@ impl Banded {
 }
 
 impl Ldlt {
+    /// ln|det K| = Σ ln|d_i|: the smooth function the fast path's secant iteration follows between count steps
+    /// (as a logarithm because the product of pivots of a stiff member chain over- or underflows f64).
+    pub(crate) fn log_abs_det(&self) -> f64 {
+        self.factors.band.iter().map(|row| row[0].abs().ln()).sum()
+    }
+
     /// Solve K x = b with the factors.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
         let f = &self.factors;

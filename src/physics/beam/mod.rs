@@ -2,13 +2,18 @@
 //!
 //! * [`model`]: the general beam (spans, foundations, attachments, supports, theory).
 //! * [`boring_bar`]: the thesis's bar-in-a-bushing and its extensions, built into a [`BeamModel`].
-//! * [`dsm`]: exact dynamic stiffness of short pieces + Wittrick–Williams count (the production path).
+//! * [`dsm`]: exact dynamic stiffness of short matrix-exponential pieces + Wittrick–Williams count (the general
+//!   path: any theory, the reference).
+//! * `member` + `fast`: closed-form Euler–Bernoulli members, analytic J0, count-bracketed Brent iteration (the
+//!   production path for Euler–Bernoulli models).
 //! * [`modal`]: frequencies, mass-normalised shapes, static stiffness, receptance.
 //! * [`fem`]: Hermite / Timoshenko finite elements with consistent mass, used to cross-check the exact path.
 
 pub mod boring_bar;
 pub mod dsm;
+mod fast;
 pub mod fem;
+mod member;
 pub mod modal;
 pub mod model;
 

@@ -1,12 +1,24 @@
 //! Natural frequencies, mass-normalised mode shapes, static stiffness and receptance FRFs from the exact
-//! dynamic-stiffness model ([`super::dsm`]).
+//! dynamic-stiffness model.
 //!
-//! Root search: multi-eigenvalue bisection on the Wittrick–Williams count (as LAPACK's `dstebz` does on a Sturm
-//! count). Each count is exact, so the k-th mode is the unique ω where the count steps from k−1 to k: no mode can be
-//! missed or found twice, however close two modes are or wherever they sit relative to ω² = k/(ρA).
+//! Two exact paths:
+//! * Euler–Bernoulli models in the fast path's verified class ([`super::fast::in_verified_class`]: free ends held by
+//!   foundations of 1e8 … 2e11 N/m² and springs, no stretch under 2 mm, no mode within 1e-6 of a clamp's
+//!   ω² = k/ρA — the thesis's bar and what reconciliation fits):
+//!   [`super::fast`] — one closed-form member per uniform stretch ([`super::member`]), the Wittrick–Williams count
+//!   with an analytic J0, per mode a few counts to isolate the root and Brent's method on det K inside the isolating
+//!   bracket, exact shapes from the small nodal system. Identical to the general path to 1e-9 in frequency
+//!   (`tests/modal_fast.rs`, 1 000 seeded random bars) and far cheaper.
+//! * Everything else (Timoshenko, rigid clamps, softer or stiffer foundations, millimetre stretches, any numerical failure
+//!   of the fast path): the general path below on [`super::dsm`]'s short matrix-exponential pieces, unchanged, the
+//!   reference ([`ModalSolution::solve_general`]).
 //!
-//! Mode shapes: inverse iteration on K(ω_k) gives the nodal vector; inside each piece the exact field follows from
-//! the piece's transfer matrix, so Φ(z) is exact at any z (the impact-damper solver needs it at ball centres).
+//! General-path root search: multi-eigenvalue bisection on the Wittrick–Williams count (as LAPACK's `dstebz` does on
+//! a Sturm count). Each count is exact, so the k-th mode is the unique ω where the count steps from k−1 to k: no mode
+//! can be missed or found twice, however close two modes are or wherever they sit relative to ω² = k/(ρA).
+//!
+//! Mode shapes: inverse iteration on K(ω_k) gives the nodal vector; inside each piece (member) the exact field follows
+//! from its end values, so Φ(z) is exact at any z (the impact-damper solver needs it at ball centres).
 //! Normalisation (thesis Eq. 29, generalised): ∫ρA Φ² dz + ∫ρI Θ² dz + Σ m Φ(z_m)² + Σ J Θ(z_m)² = 1, with Θ the
 //! section rotation (the ρI and J terms vanish for the thesis's Euler–Bernoulli bar). Sign convention: Φ(tip) > 0.
 
@@ -14,7 +26,8 @@ use nalgebra::{Complex, Vector4};
 
 use super::BeamError;
 use super::dsm::{Mesh, piece_field};
-use super::model::{Attachment, BeamModel};
+use super::fast::{self, FastMesh, FastMode};
+use super::model::{Attachment, BeamModel, BeamTheory};
 
 /// Largest number of modes one solve returns (the 1–10, with room for reconcile's internal use).
 pub const MAX_MODES: usize = 20;
@@ -48,7 +61,7 @@ impl Mode {
 /// Diagnostics of the root search, reported with every result.
 #[derive(Debug, Clone, Copy)]
 pub struct SolverDiagnostics {
-    /// Number of exact pieces in the mesh.
+    /// Number of exact pieces in the mesh (closed-form members on the Euler–Bernoulli fast path).
     pub pieces: usize,
     /// Number of Wittrick–Williams counts evaluated.
     pub count_evaluations: usize,
@@ -64,9 +77,17 @@ pub struct SolverDiagnostics {
 #[derive(Debug, Clone)]
 pub struct ModalSolution {
     model: BeamModel,
-    mesh: Mesh,
+    shapes: Shapes,
     modes: Vec<Mode>,
     diagnostics: SolverDiagnostics,
+}
+
+/// What Φ(z) is evaluated from: the general path's pieces and nodal vectors, or the fast path's members with each
+/// mode's exact member fields.
+#[derive(Debug, Clone)]
+enum Shapes {
+    General(Mesh),
+    Fast(FastMesh, Vec<FastMode>),
 }
 
 /// Gauss–Legendre 8-point nodes/weights on [0, 1].
@@ -88,11 +109,70 @@ const GL8: [(f64, f64); 8] = {
 };
 
 impl ModalSolution {
-    /// Solve for the lowest `n_modes` modes (1 ≤ n ≤ [`MAX_MODES`]).
+    /// Solve for the lowest `n_modes` modes (1 ≤ n ≤ [`MAX_MODES`]): the fast path for Euler–Bernoulli models in
+    /// its verified class, the general path otherwise.
     pub fn solve(model: &BeamModel, n_modes: usize) -> Result<Self, BeamError> {
-        if n_modes == 0 || n_modes > MAX_MODES {
-            return Err(BeamError::invalid("modes", format!("must be between 1 and {MAX_MODES}, got {n_modes}")));
+        check_mode_count(n_modes)?;
+        if Self::uses_fast_path(model) {
+            match Self::solve_fast(model, n_modes, fast::MAX_MEMBER_WAVE) {
+                // a numerical failure of the fast path is retried on the general one, which is never worse
+                Err(BeamError::Numerical { .. }) => {}
+                // a mode on a clamp's ω² = k/ρA leaves the verified class (see `fast::near_a_branch`)
+                Ok(s) if s.modes.iter().any(|m| fast::near_a_branch(model, m.omega_rad_s)) => {}
+                other => return other,
+            }
         }
+        Self::solve_general(model, n_modes)
+    }
+
+    /// Whether [`Self::solve`] takes the fast path for `model` (for the cross-check tests).
+    #[doc(hidden)]
+    pub fn uses_fast_path(model: &BeamModel) -> bool {
+        fast::in_verified_class(model)
+    }
+
+    /// Whether a solution came from the fast path (for the cross-check tests).
+    #[doc(hidden)]
+    pub fn is_fast(&self) -> bool {
+        matches!(self.shapes, Shapes::Fast(..))
+    }
+
+    /// The fast Euler–Bernoulli path, forced, with members bounded by λl ≤ `max_member_wave` (production: 4.0).
+    /// Exposed for the cross-check tests, which also run it with one member per span to exercise the analytic J0.
+    #[doc(hidden)]
+    pub fn solve_fast(model: &BeamModel, n_modes: usize, max_member_wave: f64) -> Result<Self, BeamError> {
+        check_mode_count(n_modes)?;
+        if model.theory() != BeamTheory::EulerBernoulli {
+            return Err(BeamError::invalid("theory", "the fast path is for Euler–Bernoulli beams".into()));
+        }
+        let f = fast::solve(model, n_modes, max_member_wave)?;
+        let modes = f
+            .modes
+            .iter()
+            .enumerate()
+            .map(|(j, m)| Mode {
+                number: j + 1,
+                omega_rad_s: m.omega_rad_s,
+                frequency_hz: m.omega_rad_s / (2.0 * std::f64::consts::PI),
+                tip_phi: m.nodal[m.nodal.len() - 2],
+                nodal: Vec::new(),
+            })
+            .collect();
+        let diagnostics = SolverDiagnostics {
+            pieces: f.mesh.members.len(),
+            count_evaluations: f.count_evaluations,
+            relative_tolerance: f.relative_tolerance,
+            max_shape_residual: f.max_shape_residual,
+            max_normalisation_error: f.max_normalisation_error,
+        };
+        Ok(ModalSolution { model: model.clone(), shapes: Shapes::Fast(f.mesh, f.modes), modes, diagnostics })
+    }
+
+    /// The general path (matrix-exponential pieces, bisection on the count) for any theory: the reference the fast
+    /// path is tested against.
+    #[doc(hidden)]
+    pub fn solve_general(model: &BeamModel, n_modes: usize) -> Result<Self, BeamError> {
+        check_mode_count(n_modes)?;
         let mut evaluations = 0usize;
         // The structure must be held: K(0) positive definite. (A free–free bar without foundation has rigid-body
         // modes at 0 Hz, which this model does not represent.)
@@ -181,7 +261,7 @@ impl ModalSolution {
             max_shape_residual: max_residual,
             max_normalisation_error: max_norm_err,
         };
-        Ok(ModalSolution { model: model.clone(), mesh, modes, diagnostics })
+        Ok(ModalSolution { model: model.clone(), shapes: Shapes::General(mesh), modes, diagnostics })
     }
 
     pub fn model(&self) -> &BeamModel {
@@ -201,7 +281,11 @@ impl ModalSolution {
         if !z_m.is_finite() || z_m < -1e-12 * len || z_m > len * (1.0 + 1e-12) {
             return Err(BeamError::invalid("z_m", format!("{z_m} m lies outside the bar [0, {len}] m")));
         }
-        field_of(&self.mesh, mode, z_m.clamp(0.0, len))
+        let z = z_m.clamp(0.0, len);
+        match &self.shapes {
+            Shapes::General(mesh) => field_of(mesh, mode, z),
+            Shapes::Fast(mesh, modes) => Ok(fast::field(mesh, &modes[index], z)),
+        }
     }
 
     /// Mass-normalised deflection Φ_k(z) [1/√kg] of mode `index` (0-based).
@@ -244,6 +328,13 @@ impl ModalSolution {
     pub fn static_tip_stiffness_n_m(&self) -> Result<f64, BeamError> {
         static_tip_stiffness(&self.model)
     }
+}
+
+fn check_mode_count(n_modes: usize) -> Result<(), BeamError> {
+    if n_modes == 0 || n_modes > MAX_MODES {
+        return Err(BeamError::invalid("modes", format!("must be between 1 and {MAX_MODES}, got {n_modes}")));
+    }
+    Ok(())
 }
 
 /// Exact static tip stiffness [N/m] of a held beam.
