@@ -90,7 +90,11 @@ fn try_compare(model: &BeamModel, n: usize, probes: &[f64], member_wave: Option<
         // outside the verified class production is the general path itself, failures included
         let (p, g) = (ModalSolution::solve(model, n), ModalSolution::solve_general(model, n));
         if let (Err(a), Err(b)) = (&p, &g) {
-            return if a == b { Ok(Worst { cases: 1, fallbacks: 1, ..Worst::default() }) } else { Err(format!("{a} vs {b}")) };
+            return if a == b {
+                Ok(Worst { cases: 1, fallbacks: 1, ..Worst::default() })
+            } else {
+                Err(format!("{a} vs {b}"))
+            };
         }
     }
     let general = ModalSolution::solve_general(model, n).map_err(|e| format!("general failed: {e}"))?;
@@ -168,8 +172,7 @@ fn try_compare(model: &BeamModel, n: usize, probes: &[f64], member_wave: Option<
 }
 
 fn compare(model: &BeamModel, n: usize, probes: &[f64], what: &str, member_wave: Option<f64>) -> Worst {
-    try_compare(model, n, probes, member_wave)
-        .unwrap_or_else(|e| panic!("{what}: {e}\n  model {}", model_json(model)))
+    try_compare(model, n, probes, member_wave).unwrap_or_else(|e| panic!("{what}: {e}\n  model {}", model_json(model)))
 }
 
 /// Thesis Tables 2 and 4: k = 4.25e10 and 1.1e11 N/m², L/D 3…9, four modes.
@@ -231,7 +234,11 @@ fn random_case(rng: &mut ChaCha8Rng) -> (BoringBar, usize, [f64; 3]) {
     if rng.random_range(0.0..1.0) < 0.6 {
         let start = rng.random_range(0.0..0.5 * overhang);
         let length = rng.random_range(0.2..1.0) * (tip - start);
-        bar.bore = Some(BoreSpec { inner_diameter_m: rng.random_range(0.003..0.012), start_from_tip_m: start, length_m: length });
+        bar.bore = Some(BoreSpec {
+            inner_diameter_m: rng.random_range(0.003..0.012),
+            start_from_tip_m: start,
+            length_m: length,
+        });
     }
     if rng.random_range(0.0..1.0) < 0.4 {
         bar.mouth_rotational_spring_n_m_rad = Some(10f64.powf(rng.random_range(2.0..7.0)));
@@ -255,12 +262,18 @@ fn random_block(block: u64, cases: usize, member_wave: Option<f64>) -> Worst {
         }
         match try_compare(&model, modes, &probes, member_wave) {
             Ok(w) => worst.merge(w),
-            Err(e) => failures.push(format!("block {block} case {i} ({modes} modes): {e}\n  model {}", model_json(&model))),
+            Err(e) => {
+                failures.push(format!("block {block} case {i} ({modes} modes): {e}\n  model {}", model_json(&model)))
+            }
         }
     }
     assert!(failures.is_empty(), "{} of {cases} disagree:\n{}", failures.len(), failures.join("\n"));
     // the class must hold a real share of the random bars, or the cross-check proves little
-    assert!(worst.cases - worst.fallbacks >= cases / 6, "only {} of {cases} in the fast class", worst.cases - worst.fallbacks);
+    assert!(
+        worst.cases - worst.fallbacks >= cases / 6,
+        "only {} of {cases} in the fast class",
+        worst.cases - worst.fallbacks
+    );
     worst
 }
 
@@ -301,7 +314,8 @@ fn long_members_with_analytic_j0_match_the_general_path() {
     let (ei, rho_a): (f64, f64) = (2.0e11 * 2.84e-9, 7860.0 * 1.64e-4);
     let g = |x: f64| 1.0 + x.cos() * x.cosh();
     for (k, m) in fast.modes().iter().enumerate() {
-        let (mut a, mut b) = ((k as f64 + 0.5) * std::f64::consts::PI - 0.5, (k as f64 + 0.5) * std::f64::consts::PI + 0.5);
+        let (mut a, mut b) =
+            ((k as f64 + 0.5) * std::f64::consts::PI - 0.5, (k as f64 + 0.5) * std::f64::consts::PI + 0.5);
         for _ in 0..200 {
             let c = 0.5 * (a + b);
             if g(a) * g(c) <= 0.0 { b = c } else { a = c }
@@ -365,7 +379,13 @@ fn mode_on_the_branch_frequency() {
         let s = ModalSolution::solve(&bar.beam_model().unwrap(), mode + 1).unwrap();
         let branch = (k / rho_a).sqrt();
         assert!((s.modes()[mode].omega_rad_s / branch - 1.0).abs() < 1e-9, "mode on the branch");
-        compare(&bar.beam_model().unwrap(), mode + 2, &[0.5 * l2, l2, l2 + 0.5 * l1], &format!("branch {l1} {l2}"), None);
+        compare(
+            &bar.beam_model().unwrap(),
+            mode + 2,
+            &[0.5 * l2, l2, l2 + 0.5 * l1],
+            &format!("branch {l1} {l2}"),
+            None,
+        );
     }
 }
 

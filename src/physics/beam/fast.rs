@@ -213,7 +213,10 @@ impl FastMesh {
                     let (c, mj0) = Regime::of(self.member_z(m, omega)).stiffness();
                     let ke = c.physical(self.props[m.span].ei, m.length_m);
                     if !ke.iter().all(|v| v.is_finite()) {
-                        return Err(BeamError::Numerical { what: "member stiffness is not finite", omega_rad_s: omega });
+                        return Err(BeamError::Numerical {
+                            what: "member stiffness is not finite",
+                            omega_rad_s: omega,
+                        });
                     }
                     last = Some((m.span, m.length_m, ke, mj0));
                     (ke, mj0)
@@ -328,7 +331,10 @@ pub(crate) fn solve(model: &BeamModel, n_modes: usize, max_wave: f64) -> Result<
         }
         grow += 1;
         if grow > 80 {
-            return Err(BeamError::Numerical { what: "no upper bracket for the requested modes", omega_rad_s: omega_hi });
+            return Err(BeamError::Numerical {
+                what: "no upper bracket for the requested modes",
+                omega_rad_s: omega_hi,
+            });
         }
         omega_hi *= 2.0;
     };

@@ -267,10 +267,22 @@ fn basis(regime: Regime, xi: f64) -> Matrix4<f64> {
             let [g0, g1, g2, g3] = series_f(z * x4);
             let f = [g0, xi * g1, xi * xi * g2, xi * xi * xi * g3];
             Matrix4::new(
-                f[0], f[1], f[2], f[3], //
-                z * f[3], f[0], f[1], f[2], //
-                z * f[2], z * f[3], f[0], f[1], //
-                z * f[1], z * f[2], z * f[3], f[0],
+                f[0],
+                f[1],
+                f[2],
+                f[3], //
+                z * f[3],
+                f[0],
+                f[1],
+                f[2], //
+                z * f[2],
+                z * f[3],
+                f[0],
+                f[1], //
+                z * f[1],
+                z * f[2],
+                z * f[3],
+                f[0],
             )
         }
         Regime::Oscillating { x } => {
@@ -279,10 +291,22 @@ fn basis(regime: Regime, xi: f64) -> Matrix4<f64> {
             let e2 = (-x * (1.0 - xi)).exp();
             let (x2, x3) = (x * x, x * x * x);
             Matrix4::new(
-                c, s, e1, e2, //
-                -x * s, x * c, -x * e1, x * e2, //
-                -x2 * c, -x2 * s, x2 * e1, x2 * e2, //
-                x3 * s, -x3 * c, -x3 * e1, x3 * e2,
+                c,
+                s,
+                e1,
+                e2, //
+                -x * s,
+                x * c,
+                -x * e1,
+                x * e2, //
+                -x2 * c,
+                -x2 * s,
+                x2 * e1,
+                x2 * e2, //
+                x3 * s,
+                -x3 * c,
+                -x3 * e1,
+                x3 * e2,
             )
         }
         Regime::Decaying { y } => {
@@ -393,9 +417,12 @@ mod tests {
         }
         // the first-order term of the exact stiffness in ω² is the consistent (Hermite) mass matrix
         let m = mass_matrix(0.0, 420.0, 1.0);
-        let cm = [[156.0, 22.0, 54.0, -13.0], [22.0, 4.0, 13.0, -3.0], [54.0, 13.0, 156.0, -22.0], [
-            -13.0, -3.0, -22.0, 4.0,
-        ]];
+        let cm = [
+            [156.0, 22.0, 54.0, -13.0],
+            [22.0, 4.0, 13.0, -3.0],
+            [54.0, 13.0, 156.0, -22.0],
+            [-13.0, -3.0, -22.0, 4.0],
+        ];
         for i in 0..4 {
             for j in 0..4 {
                 assert!((m[(i, j)] - cm[i][j]).abs() < 1e-11, "{i}{j}: {}", m[(i, j)]);
@@ -450,8 +477,14 @@ mod tests {
         }
         // just either side of the first roots
         for &r in &roots[..6] {
-            assert_eq!(Regime::Oscillating { x: r * (1.0 - 1e-9) }.stiffness().1, roots.iter().filter(|&&q| q < r * (1.0 - 1e-9)).count());
-            assert_eq!(Regime::Oscillating { x: r * (1.0 + 1e-9) }.stiffness().1, roots.iter().filter(|&&q| q < r * (1.0 + 1e-9)).count());
+            assert_eq!(
+                Regime::Oscillating { x: r * (1.0 - 1e-9) }.stiffness().1,
+                roots.iter().filter(|&&q| q < r * (1.0 - 1e-9)).count()
+            );
+            assert_eq!(
+                Regime::Oscillating { x: r * (1.0 + 1e-9) }.stiffness().1,
+                roots.iter().filter(|&&q| q < r * (1.0 + 1e-9)).count()
+            );
         }
     }
 
