@@ -464,23 +464,3 @@ fn fast_shapes_are_mass_normalised_by_quadrature() {
         assert!((total - 1.0).abs() < 1e-9, "mode {}: modal mass {total}", k + 1);
     }
 }
-
-/// Cost of one 2-mode solve of the thesis L/D 7 bar in this (test) profile, fast vs general; `--ignored
-/// --nocapture` to see it (the release figures are `cargo bench --bench modal`).
-#[test]
-#[ignore]
-fn timing_in_the_test_profile() {
-    let model = BoringBar::thesis(7.0 * 0.016, 4.25e10).beam_model().unwrap();
-    let time = |f: &dyn Fn() -> f64, n: usize| {
-        let t = std::time::Instant::now();
-        let mut acc = 0.0;
-        for _ in 0..n {
-            acc += f();
-        }
-        assert!(acc.is_finite());
-        t.elapsed().as_secs_f64() / n as f64
-    };
-    let fast = time(&|| ModalSolution::solve(&model, 2).unwrap().modes()[1].omega_rad_s, 2000);
-    let general = time(&|| ModalSolution::solve_general(&model, 2).unwrap().modes()[1].omega_rad_s, 50);
-    println!("L/D 7, 2 modes: fast {:.1} µs, general {:.1} µs ({:.0}×)", fast * 1e6, general * 1e6, general / fast);
-}

@@ -9,8 +9,9 @@
 //! structural response only adds power to the segments near the hit, so as long as the response has died out in a
 //! quarter of the segments the quartile sees noise alone; a mode that rings through the whole record raises the
 //! floor near its own frequency only, which makes the test there conservative, never optimistic. A 5-bin running
-//! median smooths the estimate. Stationary tones (mains hum) are part of the floor by construction, so they are
-//! never significant against it.
+//! median smooths the estimate. A stationary tone (mains hum) is in every segment, but a narrow one is removed by
+//! that median, so a tone can still pass the test below: tones are set apart afterwards by their behaviour in time
+//! (present before the hit, no decay; `impact.rs`).
 //!
 //! **Normalisation.** `psd` is per sample: for any window `w` of length N over a stretch of this noise, the DFT bin
 //! `X_k = Σ w_n x_n e^{−2πikn/N}` has `E|X_k|² = psd(f_k) · Σ w_n²` (exact for white noise, and for coloured noise
