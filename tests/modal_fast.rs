@@ -1,6 +1,7 @@
 //! The fast Euler–Bernoulli path (closed-form members, analytic J0, Brent on det K) against the general path
 //! (matrix-exponential pieces, bisection on the count): same frequencies to 1e-9, same mass-normalised shapes to
-//! 1e-7 (or 1e-9 of max|Φ|), on the thesis bars, on 1 000 seeded random bars with every extension, and on the
+//! 1e-7 (or 1e-9 of max|Φ|) — to 1e-6 / 1e-5 where a foundation is stiffer than 2e11 N/m², where the general path
+//! is the less accurate of the two (checked against a 40-digit transfer-matrix reference) — on the thesis bars, on 1 000 seeded random bars with every extension, and on the
 //! edge cases where an exact path can go wrong (soft, stiff and rigid clamps, a mode on ω² = k/ρA, very short
 //! spans). Run with `--nocapture` to see the worst differences.
 
@@ -14,6 +15,10 @@ use rand_chacha::ChaCha8Rng;
 const FREQ_TOL: f64 = 1e-9;
 const PHI_REL_TOL: f64 = 1e-7;
 const PHI_ABS_TOL: f64 = 1e-9;
+/// Tolerances against the general path where it is the less accurate one (foundations stiffer than 2e11 N/m²).
+const STIFF_FREQ_TOL: f64 = 1e-6;
+const STIFF_PHI_REL_TOL: f64 = 1e-5;
+const STIFF_PHI_ABS_TOL: f64 = 1e-6;
 
 /// Worst differences seen: frequency (relative), Φ relative (at points where |Φ| ≥ 1e-3 max|Φ|) and Φ relative to
 /// max|Φ| (all points).
@@ -118,9 +123,13 @@ fn try_compare(model: &BeamModel, n: usize, probes: &[f64], member_wave: Option<
     }
     let len = model.length_m();
     let mut w = Worst { cases: 1, modes: n, ..Worst::default() };
+    // Above GENERAL_PATH_STIFF_LIMIT the reference path itself is off by up to 6.8e-7 in frequency (a 40-digit
+    // transfer-matrix calculation put the fast path within ~1e-14 there): compare at the reference's accuracy.
+    let stiff = model.spans().iter().any(|s| s.foundation_n_m2 > boresim::physics::beam::GENERAL_PATH_STIFF_LIMIT);
+    let (freq_tol, phi_rel_tol) = if stiff { (STIFF_FREQ_TOL, STIFF_PHI_REL_TOL) } else { (FREQ_TOL, PHI_REL_TOL) };
     for (k, (a, b)) in fast.modes().iter().zip(general.modes()).enumerate() {
         let df = (a.omega_rad_s / b.omega_rad_s - 1.0).abs();
-        if df > FREQ_TOL {
+        if df > freq_tol {
             return Err(format!(
                 "mode {} fast {:.17e} Hz general {:.17e} Hz (rel {df:e})",
                 k + 1,
@@ -147,7 +156,7 @@ fn try_compare(model: &BeamModel, n: usize, probes: &[f64], member_wave: Option<
             let d = (pa - pb).abs();
             let rel = d / pb.abs().max(f64::MIN_POSITIVE);
             let of_max = d / max_phi;
-            if rel > PHI_REL_TOL && of_max > abs_tol {
+            if rel > phi_rel_tol && of_max > abs_tol.max(if stiff { STIFF_PHI_ABS_TOL } else { 0.0 }) {
                 return Err(format!(
                     "mode {} Φ({z}) fast {pa:.17e} general {pb:.17e} (rel {rel:e}, of max {of_max:e})",
                     k + 1
@@ -332,6 +341,17 @@ fn segmented(l1: f64, l2: f64, k: f64) -> BoringBar {
     let mut bar = BoringBar::thesis(l1, k);
     bar.clamp = ClampSpec::Winkler { segments: vec![ClampSegment { length_m: l2, winkler_modulus_n_m2: k }] };
     bar
+}
+
+#[test]
+fn a_very_stiff_clamp_against_a_high_precision_reference() {
+    // 0.2 m in a 1e15 N/m² foundation, 0.4 m free: mode 1 by a 40- and 80-digit transfer-matrix calculation (mpmath,
+    // both 72.967584600127436267 Hz). The general path is 6.8e-7 off here, the fast path must not be.
+    let bar = segmented(0.4, 0.2, 1.0e15);
+    let s = ModalSolution::solve(&bar.beam_model().unwrap(), 2).unwrap();
+    assert!(s.is_fast());
+    let f = s.modes()[0].frequency_hz;
+    assert!((f / 72.967584600127436267 - 1.0).abs() < 1e-12, "fast {f:.17e}");
 }
 
 #[test]

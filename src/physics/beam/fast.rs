@@ -37,7 +37,11 @@ pub(crate) const MAX_MEMBER_WAVE: f64 = 4.0;
 
 /// Winkler moduli [N/m²] of the class the fast path serves in production (see [`in_verified_class`]); a span
 /// without foundation (k = 0) is always in it.
-pub(crate) const VERIFIED_FOUNDATION: std::ops::RangeInclusive<f64> = 1.0e8..=2.0e11;
+pub(crate) const VERIFIED_FOUNDATION: std::ops::RangeInclusive<f64> = 1.0e8..=1.0e15;
+/// Above this modulus [N/m²] the *general* path loses accuracy (1e-9 … 1.6e-7 in frequency against a 40-digit
+/// transfer-matrix reference, where the fast path stays within ~1e-14): `tests/modal_fast.rs` compares the two there
+/// at the general path's own accuracy instead of 1e-9.
+pub const GENERAL_PATH_STIFF_LIMIT: f64 = 2.0e11;
 /// Shortest stretch [m] between span boundaries, attachments and ends in that class.
 pub(crate) const VERIFIED_MIN_STRETCH_M: f64 = 2.0e-3;
 
@@ -51,8 +55,10 @@ pub(crate) const VERIFIED_MIN_STRETCH_M: f64 = 2.0e-3;
 /// stiffness is ~1e-10 of the member stiffnesses; stiff foundations put stiffnesses ~k·l and EI/l³ of short stiff pieces next
 /// to a mode's dynamic stiffness; a stretch of a millimetre does the same through EI/l³; a rigid clamp (clamped or
 /// pinned back end) left the general path ~1e-9 off on the low modes. A 40-digit transfer-matrix reference showed
-/// the fast path as the more accurate one in nearly all of those cases, but "identical to the reference path" is
-/// the contract, so they stay on it until that contract is revisited.
+/// the fast path as the more accurate one in nearly all of those cases. Stiff foundations (up to the 1e15 N/m² the
+/// input accepts) are served by the fast path on that evidence — a reconciliation scans clamp moduli far above
+/// 2e11, where the general path would cost 100× and be the less accurate one; the other classes stay on the
+/// general path.
 pub(crate) fn in_verified_class(model: &BeamModel) -> bool {
     model.theory() == BeamTheory::EulerBernoulli && stretches_in_class(model)
 }

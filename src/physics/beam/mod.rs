@@ -12,6 +12,7 @@
 pub mod boring_bar;
 pub mod dsm;
 mod fast;
+pub use fast::GENERAL_PATH_STIFF_LIMIT;
 pub mod fem;
 mod member;
 pub mod modal;
