@@ -30,9 +30,9 @@ use serde_json::Value;
 use support::adapter::reconcile_job;
 use support::scoring::{Outcome, table};
 
-/// The master seed of the blind corpus, derived from the commit that froze the rule (README, "Proof on a blind
-/// corpus"). `None` before the freeze: the corpus is then not generated at all.
-const MASTER_SEED: Option<u64> = None;
+/// The master seed of the blind corpus: the first 64 bits of the id of the commit that froze the rule,
+/// bae7ea243eb5cd883c0c806fd44e63bc3d93699b (README, "Proof on a blind corpus").
+const MASTER_SEED: Option<u64> = Some(0xbae7_ea24_3eb5_cd88);
 
 const EFFECTS: [&str; 10] = [
     "timoshenko",
