@@ -351,7 +351,7 @@ fn a_very_stiff_clamp_against_a_high_precision_reference() {
     let s = ModalSolution::solve(&bar.beam_model().unwrap(), 2).unwrap();
     assert!(s.is_fast());
     let f = s.modes()[0].frequency_hz;
-    assert!((f / 72.967584600127436267 - 1.0).abs() < 1e-12, "fast {f:.17e}");
+    assert!((f / 72.967_584_600_127_44 - 1.0).abs() < 1e-12, "fast {f:.17e}");
 }
 
 #[test]

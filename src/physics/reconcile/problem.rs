@@ -118,6 +118,8 @@ pub struct DerivedMode {
 
 /// Where a record's measured features come from.
 #[derive(Debug, Clone, PartialEq)]
+// a handful of records per job: boxing the analysis options would buy nothing
+#[allow(clippy::large_enum_variant)]
 pub enum RecordSource {
     /// Frequencies (and optionally damping) already derived.
     Derived(Vec<DerivedMode>),

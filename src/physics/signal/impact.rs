@@ -706,6 +706,7 @@ fn stationary(cut: &HitCut, fs: f64, p: &super::modal_id::FittedPole, noise_std:
 }
 
 /// Refits every mode hit by hit and compares.
+#[allow(clippy::type_complexity)] // a local accessor closure over (f, ζ, amplitude, phase) tuples
 fn hit_consistency(
     freq: &[f64],
     spectra: &[HitSpectrum],

@@ -208,7 +208,7 @@ fn theta_ok(theta: &[f64], band_hz: (f64, f64)) -> bool {
     theta.chunks(2).all(|c| {
         let f = c[0].exp() / TWO_PI;
         let z = c[1].exp();
-        f.is_finite() && f > 0.5 * band_hz.0 && f < 2.0 * band_hz.1 && z >= ZETA_MIN && z <= ZETA_MAX
+        f.is_finite() && f > 0.5 * band_hz.0 && f < 2.0 * band_hz.1 && (ZETA_MIN..=ZETA_MAX).contains(&z)
     })
 }
 

@@ -94,6 +94,8 @@ pub fn segment_length(n: usize) -> usize {
 }
 
 /// Estimates the noise floor of `x` (one channel, any unit) sampled at `sample_rate_hz`.
+// the running median reads a window of `raw` around each k: an index loop says that most plainly
+#[allow(clippy::needless_range_loop)]
 pub fn noise_floor(x: &[f64], sample_rate_hz: f64) -> Result<NoiseFloor, SignalError> {
     check_sample_rate(sample_rate_hz)?;
     check_finite("noise floor input", x)?;
@@ -216,8 +218,11 @@ mod tests {
         let x: Vec<f64> = (0..12_800)
             .map(|i| {
                 let t = i as f64 / fs;
-                let burst =
-                    if t > 0.01 { 50.0 * (-(t - 0.01) / 0.02).exp() * (2.0 * 3.1416 * 1000.0 * t).sin() } else { 0.0 };
+                let burst = if t > 0.01 {
+                    50.0 * (-(t - 0.01) / 0.02).exp() * (2.0 * std::f64::consts::PI * 1000.0 * t).sin()
+                } else {
+                    0.0
+                };
                 burst + 0.01 * gaussian(&mut rng)
             })
             .collect();
