@@ -1,30 +1,118 @@
-//! The integration suite on PostgreSQL (`cargo test --features pg-tests --test pg`, run by `tests/pg/run.sh`,
-//! which starts a local cluster and exports `BORESIM_TEST_PG_URL`). Each test gets a fresh schema.
+//! The integration suite on PostgreSQL, run by `tests/pg/run.sh`, which starts a local cluster and exports
+//! `BORESIM_TEST_PG_URL`. Each test gets a fresh schema.
 //!
 //! Besides the shared cases, the scale-out test: three `boresim worker` **processes** share one frequency sweep
 //! through `FOR UPDATE SKIP LOCKED` claims; one is killed with SIGKILL while it holds a part; its lease expires,
 //! the part returns to the queue, and the merged result is identical to a single-process run.
+//!
+//! Why a hand-written harness (`harness = false`): the suite used to be compiled only with a `pg-tests` feature,
+//! and any feature change recompiles the crate — a second ~5-minute build in CI for a binary of 93 lines. This
+//! binary is built with every `cargo test`; without `BORESIM_TEST_PG_URL` it runs **nothing** and says so (it
+//! never reports a test as passed that did not run), with the URL it runs every case, two at a time, each on its
+//! own runtime, and prints libtest's `test result:` line, which `tests/pg/run.sh` checks against `--list`.
 
 mod common;
 
-use std::process::{Child, Command, Stdio};
+use std::future::Future;
+use std::pin::Pin;
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use common::cases::long_sweep;
 use common::{Backend, TestDb, TestServer, local_result};
 use serde_json::{Value, json};
 
-backend_cases!(Backend::Postgres;
-    submit_poll_result_for_every_example,
-    identical_resubmission_is_deduplicated,
-    cancel_queued_and_finished,
-    cancel_running,
-    pagination_and_filters,
-    restart_finishes_accepted_jobs,
-    shutdown_releases_running_jobs,
-    queue_full_is_429,
-    cancel_running_sweep,
-);
+type CaseFuture = Pin<Box<dyn Future<Output = ()>>>;
+/// A named case of the suite.
+type Case = (&'static str, fn() -> CaseFuture);
+
+/// The shared cases on PostgreSQL, by name.
+macro_rules! pg_cases {
+    ($($name:ident),+ $(,)?) => {
+        vec![$((stringify!($name), (|| Box::pin(common::cases::$name(Backend::Postgres)) as CaseFuture) as fn() -> CaseFuture)),+]
+    };
+}
+
+fn cases() -> Vec<Case> {
+    let mut c = pg_cases!(
+        submit_poll_result_for_every_example,
+        identical_resubmission_is_deduplicated,
+        cancel_queued_and_finished,
+        cancel_running,
+        pagination_and_filters,
+        restart_finishes_accepted_jobs,
+        shutdown_releases_running_jobs,
+        queue_full_is_429,
+        cancel_running_sweep,
+    );
+    c.push((
+        "three_worker_processes_share_a_sweep_and_survive_a_sigkill",
+        (|| Box::pin(three_worker_processes_share_a_sweep_and_survive_a_sigkill()) as CaseFuture) as fn() -> CaseFuture,
+    ));
+    c
+}
+
+fn main() -> ExitCode {
+    // libtest's flags (`--test-threads`, `--quiet`, …) are accepted and ignored; other arguments filter by name
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let filters: Vec<&String> = args.iter().filter(|a| !a.starts_with('-')).collect();
+    let selected: Vec<_> = cases()
+        .into_iter()
+        .filter(|(n, _)| filters.is_empty() || filters.iter().any(|f| n.contains(f.as_str())))
+        .collect();
+    if args.iter().any(|a| a == "--list") {
+        for (n, _) in &selected {
+            println!("{n}: test");
+        }
+        return ExitCode::SUCCESS;
+    }
+    if std::env::var_os("BORESIM_TEST_PG_URL").is_none() {
+        println!(
+            "PostgreSQL suite NOT RUN: BORESIM_TEST_PG_URL is unset ({} tests; tests/pg/run.sh starts a cluster and runs them)",
+            selected.len()
+        );
+        return ExitCode::SUCCESS;
+    }
+    println!("running {} tests", selected.len());
+    let next = AtomicUsize::new(0);
+    let failed = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..2 {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(&(name, case)) = selected.get(i) else { break };
+                    // a thread per case, so a panic is that case's failure and nothing else's
+                    let outcome = std::thread::spawn(move || {
+                        let rt = tokio::runtime::Builder::new_multi_thread()
+                            .worker_threads(4)
+                            .enable_all()
+                            .build()
+                            .expect("tokio runtime");
+                        rt.block_on(case());
+                    })
+                    .join();
+                    println!("test {name} ... {}", if outcome.is_ok() { "ok" } else { "FAILED" });
+                    if outcome.is_err() {
+                        failed.lock().unwrap().push(name);
+                    }
+                }
+            });
+        }
+    });
+    let failed = failed.into_inner().unwrap();
+    let passed = selected.len() - failed.len();
+    if failed.is_empty() {
+        println!("test result: ok. {passed} passed; 0 failed");
+        ExitCode::SUCCESS
+    } else {
+        println!("failures: {}", failed.join(", "));
+        println!("test result: FAILED. {passed} passed; {} failed", failed.len());
+        ExitCode::FAILURE
+    }
+}
 
 fn worker(url: &str) -> Child {
     Command::new(env!("CARGO_BIN_EXE_boresim"))
@@ -37,7 +125,6 @@ fn worker(url: &str) -> Child {
         .expect("start a worker process")
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn three_worker_processes_share_a_sweep_and_survive_a_sigkill() {
     let db = TestDb::new(Backend::Postgres).await;
     let url = db.url.clone().unwrap();

@@ -21,8 +21,8 @@ pub enum Backend {
     Postgres,
 }
 
-/// The PostgreSQL base URL for tests; tests on PostgreSQL fail loudly without it (they are only compiled with
-/// `--features pg-tests`, which `tests/pg/run.sh` passes after exporting it).
+/// The PostgreSQL base URL for tests; tests on PostgreSQL fail loudly without it (`tests/pg.rs` runs none of them
+/// unless `tests/pg/run.sh` has exported it).
 pub fn pg_base_url() -> String {
     std::env::var("BORESIM_TEST_PG_URL").expect("BORESIM_TEST_PG_URL must be set for the PostgreSQL tests")
 }

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The integration suite on PostgreSQL: starts a local PostgreSQL 15 cluster on 127.0.0.1 if none runs (installing
 # PostgreSQL first if the cluster is missing), creates the role `boresim` and the database `boresim_test`, exports
-# BORESIM_TEST_PG_URL and runs tests/pg.rs (`--features pg-tests`). Fails if any test fails, or if fewer tests ran
+# BORESIM_TEST_PG_URL and runs tests/pg.rs (its own harness: it runs nothing without that URL). Fails if any test fails, or if fewer tests ran
 # than tests/pg.rs declares (so a PostgreSQL suite can never pass by not running).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -32,11 +32,11 @@ END $$;
 SQL
 
 # tests declared, as the test binary lists them
-expected=$(cargo test -q --features pg-tests --test pg -- --list 2>/dev/null | grep -c ': test$')
-echo "== cargo test --features pg-tests --test pg ($expected tests expected)"
+expected=$(cargo test -q --test pg -- --list 2>/dev/null | grep -c ': test$')
+echo "== cargo test --test pg ($expected tests expected)"
 log=$(mktemp)
 set +e
-cargo test --features pg-tests --test pg -- --test-threads 2 2>&1 | tee "$log"
+cargo test --test pg 2>&1 | tee "$log"
 status=${PIPESTATUS[0]}
 set -e
 passed=$(grep -E '^test result: ' "$log" | sed -E 's/.* ([0-9]+) passed.*/\1/' | tail -1)

@@ -336,6 +336,21 @@ impl Mesh {
         Ok(k.ldlt_in_place().negative)
     }
 
+    /// The count at ω with the factorisation's determinant, for the shared root search ([`super::roots`]); J0 = 0.
+    pub(crate) fn count(&self, omega: f64) -> Result<super::roots::Count, BeamError> {
+        if omega > self.omega_max * (1.0 + 1e-12) {
+            return Err(BeamError::Numerical { what: "count requested above the mesh frequency", omega_rad_s: omega });
+        }
+        let f = self.assemble(omega)?.ldlt_in_place();
+        Ok(super::roots::Count {
+            count: f.negative,
+            j0: 0,
+            negative: f.negative,
+            log_abs_det: f.log_abs_det(),
+            min_relative_pivot: f.min_relative_pivot,
+        })
+    }
+
     /// Expand an active-DOF vector to all 2·nodes DOFs (fixed DOFs are zero).
     pub fn expand(&self, x: &[f64]) -> Vec<f64> {
         self.active.iter().map(|a| a.map_or(0.0, |i| x[i])).collect()

@@ -17,6 +17,7 @@ pub mod fem;
 mod member;
 pub mod modal;
 pub mod model;
+mod roots;
 
 #[cfg(test)]
 mod tests;

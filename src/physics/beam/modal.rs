@@ -13,9 +13,11 @@
 //!   of the fast path): the general path below on [`super::dsm`]'s short matrix-exponential pieces, unchanged, the
 //!   reference ([`ModalSolution::solve_general`]).
 //!
-//! General-path root search: multi-eigenvalue bisection on the Wittrick–Williams count (as LAPACK's `dstebz` does on
-//! a Sturm count). Each count is exact, so the k-th mode is the unique ω where the count steps from k−1 to k: no mode
-//! can be missed or found twice, however close two modes are or wherever they sit relative to ω² = k/(ρA).
+//! Root search (both paths, [`super::roots`]): bisection on the Wittrick–Williams count (as LAPACK's `dstebz` does on
+//! a Sturm count) until a bracket holds the k-th mode alone, then Brent's method on det K inside it. Each count is
+//! exact, so the k-th mode is the unique ω where the count steps from k−1 to k: no mode can be missed or found twice,
+//! however close two modes are or wherever they sit relative to ω² = k/(ρA); two modes closer than the tolerance
+//! are resolved by the count alone.
 //!
 //! Mode shapes: inverse iteration on K(ω_k) gives the nodal vector; inside each piece (member) the exact field follows
 //! from its end values, so Φ(z) is exact at any z (the impact-damper solver needs it at ball centres).
@@ -28,6 +30,7 @@ use super::BeamError;
 use super::dsm::{Mesh, piece_field};
 use super::fast::{self, FastMesh, FastMode};
 use super::model::{Attachment, BeamModel, BeamTheory};
+use super::roots::{self, End};
 
 /// Largest number of modes one solve returns (the 1–10, with room for reconcile's internal use).
 pub const MAX_MODES: usize = 20;
@@ -168,7 +171,7 @@ impl ModalSolution {
         Ok(ModalSolution { model: model.clone(), shapes: Shapes::Fast(f.mesh, f.modes), modes, diagnostics })
     }
 
-    /// The general path (matrix-exponential pieces, bisection on the count) for any theory: the reference the fast
+    /// The general path (matrix-exponential pieces, count isolation + Brent) for any theory: the reference the fast
     /// path is tested against.
     #[doc(hidden)]
     pub fn solve_general(model: &BeamModel, n_modes: usize) -> Result<Self, BeamError> {
@@ -207,32 +210,23 @@ impl ModalSolution {
             omega_hi *= 2.0;
             mesh = Mesh::new(model, omega_hi);
         }
-        // Multi-eigenvalue bisection: lo[j] has count ≤ j, hi[j] has count ≥ j+1 (0-based mode j).
-        let mut lo = vec![0.0; n_modes];
-        let mut hi = vec![omega_hi; n_modes];
+        // Per mode: count bisection until the bracket isolates it, then Brent on det K (super::roots).
         let rel_tol = 4.0 * f64::EPSILON * 16.0;
-        for j in 0..n_modes {
-            while hi[j] - lo[j] > rel_tol * hi[j] {
-                let mid = 0.5 * (lo[j] + hi[j]);
-                if mid <= lo[j] || mid >= hi[j] {
-                    break;
-                }
-                let c = mesh.count_below(mid)?;
-                evaluations += 1;
-                for (m, (l, h)) in lo.iter_mut().zip(hi.iter_mut()).enumerate() {
-                    if m < c {
-                        *h = h.min(mid);
-                    } else {
-                        *l = l.max(mid);
-                    }
-                }
-            }
-        }
+        let zero = mesh.count(0.0)?;
+        let top = mesh.count(omega_hi)?;
+        evaluations += 2;
+        let omegas = roots::isolate_and_solve(
+            n_modes,
+            End { omega: 0.0, at: zero },
+            End { omega: omega_hi, at: top },
+            rel_tol,
+            &mut evaluations,
+            |omega| mesh.count(omega),
+        )?;
         let mut modes = Vec::with_capacity(n_modes);
         let mut max_residual: f64 = 0.0;
         let mut max_norm_err: f64 = 0.0;
-        for j in 0..n_modes {
-            let omega = 0.5 * (lo[j] + hi[j]);
+        for (j, &omega) in omegas.iter().enumerate() {
             let (nodal, residual) = null_vector(&mesh, omega)?;
             max_residual = max_residual.max(residual);
             let mut mode = Mode {
