@@ -177,13 +177,39 @@ pub(crate) fn piece_field(
     d: &Vector4<f64>,
     x: f64,
 ) -> Result<Vector4<f64>, BeamError> {
-    let p = piece_maps(props, omega, l)?;
-    let u0 = Vector2::new(d[0] / l, d[1]);
-    let ul = Vector2::new(d[2] / l, d[3]);
-    let s0 = p.s0_u0 * u0 + p.s0_ul * ul;
-    let y0 = Vector4::new(u0[0], u0[1], s0[0], s0[1]);
-    let y = expm4(&(props.scaled_system(omega, l) * (x / l))) * y0;
-    Ok(Vector4::new(y[0] * l, y[1], y[2] * props.ei / l, y[3] * props.ei / (l * l)))
+    Ok(PieceFieldMap::new(props, omega, l, &[x])?.field(d, 0))
+}
+
+/// The map from a piece's end displacements d = [w0, θ0, wl, θl] to its field [w, θ, M, V] at fixed local points,
+/// for one ω: the piece's end maps and exp(A x) at each point, computed once.
+///
+/// Why: the modal-mass quadrature evaluates 8 points in every piece, and the pieces of a span share length, so one
+/// map per (span, length) serves them all — 2 matrix exponentials per point and piece made the quadrature ~95 % of
+/// a general-path solve. The arithmetic is [`piece_field`]'s, operation for operation.
+pub(crate) struct PieceFieldMap {
+    maps: PieceMaps,
+    transfer: Vec<Matrix4<f64>>,
+    l: f64,
+    ei: f64,
+}
+
+impl PieceFieldMap {
+    pub fn new(props: &PieceProps, omega: f64, l: f64, xs: &[f64]) -> Result<Self, BeamError> {
+        let maps = piece_maps(props, omega, l)?;
+        let transfer = xs.iter().map(|&x| expm4(&(props.scaled_system(omega, l) * (x / l)))).collect();
+        Ok(PieceFieldMap { maps, transfer, l, ei: props.ei })
+    }
+
+    /// The field at point `i` of the construction.
+    pub fn field(&self, d: &Vector4<f64>, i: usize) -> Vector4<f64> {
+        let (p, l) = (&self.maps, self.l);
+        let u0 = Vector2::new(d[0] / l, d[1]);
+        let ul = Vector2::new(d[2] / l, d[3]);
+        let s0 = p.s0_u0 * u0 + p.s0_ul * ul;
+        let y0 = Vector4::new(u0[0], u0[1], s0[0], s0[1]);
+        let y = self.transfer[i] * y0;
+        Vector4::new(y[0] * l, y[1], y[2] * self.ei / l, y[3] * self.ei / (l * l))
+    }
 }
 
 /// One piece of the mesh.

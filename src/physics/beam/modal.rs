@@ -27,7 +27,7 @@
 use nalgebra::{Complex, Vector4};
 
 use super::BeamError;
-use super::dsm::{Mesh, piece_field};
+use super::dsm::{Mesh, PieceFieldMap, piece_field};
 use super::fast::{self, FastMesh, FastMode};
 use super::model::{Attachment, BeamModel, BeamTheory};
 use super::roots::{self, End};
@@ -363,12 +363,23 @@ fn field_of(mesh: &Mesh, mode: &Mode, z_m: f64) -> Result<Vector4<f64>, BeamErro
 /// ∫ρAΦ² + ∫ρIΘ² + Σ mΦ² + Σ JΘ² by 8-point Gauss–Legendre on every exact piece.
 fn generalised_mass(model: &BeamModel, mesh: &Mesh, mode: &Mode) -> Result<f64, BeamError> {
     let mut total = 0.0;
+    // one field map per (span, piece length) at this ω: the pieces of a span share them
+    let mut maps: Vec<(usize, f64, PieceFieldMap)> = Vec::new();
     for p in &mesh.pieces {
         let props = &mesh.props[p.span];
         let g = 2 * p.node;
         let d = Vector4::new(mode.nodal[g], mode.nodal[g + 1], mode.nodal[g + 2], mode.nodal[g + 3]);
-        for (x, w) in GL8 {
-            let y = piece_field(props, mode.omega_rad_s, p.length_m, &d, x * p.length_m)?;
+        let at = match maps.iter().position(|(s, l, _)| *s == p.span && *l == p.length_m) {
+            Some(i) => i,
+            None => {
+                let xs: Vec<f64> = GL8.iter().map(|(x, _)| x * p.length_m).collect();
+                maps.push((p.span, p.length_m, PieceFieldMap::new(props, mode.omega_rad_s, p.length_m, &xs)?));
+                maps.len() - 1
+            }
+        };
+        let map = &maps[at].2;
+        for (i, (_, w)) in GL8.iter().enumerate() {
+            let y = map.field(&d, i);
             total += w * p.length_m * (props.rho_a * y[0] * y[0] + props.rho_i * y[1] * y[1]);
         }
     }
