@@ -6,7 +6,7 @@ mod common;
 
 use std::time::Instant;
 
-use common::{Backend, TestDb, TestServer};
+use common::{Backend, TestDb, TestServer, modal_job};
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 
@@ -281,5 +281,73 @@ async fn safe_depth_answers_caches_the_damper_and_names_bad_cutting_data() {
         ms[(ms.len() * 99).div_ceil(100) - 1],
         ms.len()
     );
+    s.stop().await;
+}
+
+/// Issue 12: with read keys set, listing jobs, a job, its result and an upload's metadata need a read key (or
+/// the write key); a read key does not write; health, metrics and the OpenAPI document stay open.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn read_keys_guard_jobs_results_and_uploads() {
+    let db = TestDb::new(Backend::Sqlite).await;
+    let s = TestServer::start(&db, &["--api-keys", "w-key", "--read-keys", "r-one,r-two"]).await;
+    let get = |path: String, key: Option<&'static str>| {
+        let mut r = s.client.get(s.url(&path));
+        if let Some(k) = key {
+            r = r.header("authorization", format!("Bearer {k}"));
+        }
+        r.send()
+    };
+    // a job and an upload to read, submitted with the write key
+    let r = s
+        .client
+        .post(s.url("/v1/jobs"))
+        .header("authorization", "Bearer w-key")
+        .json(&modal_job(7))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let id = r.json::<Value>().await.unwrap()["job"]["id"].as_str().unwrap().to_owned();
+    let lvm = real("steel-cantilever-impulse/timeseries_data.lvm");
+    let r = s
+        .client
+        .post(s.url("/v1/uploads"))
+        .header("authorization", "Bearer w-key")
+        .header("content-type", format!("multipart/form-data; boundary={BOUNDARY}"))
+        .body(multipart(&[("file", Some("timeseries_data.lvm"), &lvm)]))
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success(), "{}", r.status());
+    let upload = r.json::<Value>().await.unwrap()["id"].as_str().unwrap().to_owned();
+    // wait for the result with a read key
+    let t = std::time::Instant::now();
+    loop {
+        let j: Value = get(format!("/v1/jobs/{id}"), Some("r-two")).await.unwrap().json().await.unwrap();
+        if j["status"] == "succeeded" {
+            break;
+        }
+        assert!(t.elapsed() < std::time::Duration::from_secs(60), "{j}");
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    for path in [
+        "/v1/jobs".to_owned(),
+        format!("/v1/jobs/{id}"),
+        format!("/v1/jobs/{id}/result"),
+        format!("/v1/uploads/{upload}"),
+    ] {
+        let r = get(path.clone(), None).await.unwrap();
+        assert_eq!(r.status(), 401, "{path} without a key");
+        assert_eq!(r.headers()["www-authenticate"], "Bearer");
+        assert_eq!(get(path.clone(), Some("r-three")).await.unwrap().status(), 401, "{path} with a wrong key");
+        assert_eq!(get(path.clone(), Some("r-one")).await.unwrap().status(), 200, "{path} with a read key");
+        assert_eq!(get(path.clone(), Some("w-key")).await.unwrap().status(), 200, "{path} with the write key");
+    }
+    // a read key does not write; health, metrics and the documents stay open
+    let r = s.client.post(s.url("/v1/jobs")).header("authorization", "Bearer r-one").json(&modal_job(7)).send();
+    assert_eq!(r.await.unwrap().status(), 401);
+    for open in ["/healthz", "/metrics", "/openapi.json"] {
+        assert_eq!(get(open.to_owned(), None).await.unwrap().status(), 200, "{open}");
+    }
     s.stop().await;
 }

@@ -81,6 +81,10 @@ pub struct ServeArgs {
     /// Comma-separated API keys. When set, POST and DELETE need `Authorization: Bearer <key>`; off by default.
     #[arg(long, env = "BORESIM_API_KEYS", value_delimiter = ',', hide_env_values = true)]
     pub api_keys: Vec<String>,
+    /// Comma-separated read keys. When set, reading stored data (GET/HEAD under `/v1/`: jobs, results, plots,
+    /// exports, uploads) needs `Authorization: Bearer <key>` with a read key or an API key; off by default.
+    #[arg(long, env = "BORESIM_READ_KEYS", value_delimiter = ',', hide_env_values = true)]
+    pub read_keys: Vec<String>,
     /// Comma-separated origins allowed by CORS (`*` for any); none by default (no CORS headers).
     #[arg(long, env = "BORESIM_CORS_ORIGINS", value_delimiter = ',')]
     pub cors_origins: Vec<String>,
@@ -132,8 +136,17 @@ impl ServeArgs {
 
     /// The configured API keys, without empty entries.
     pub fn keys(&self) -> Vec<String> {
-        self.api_keys.iter().map(|k| k.trim().to_owned()).filter(|k| !k.is_empty()).collect()
+        trimmed(&self.api_keys)
     }
+
+    /// The configured read keys, without empty entries.
+    pub fn read_keys(&self) -> Vec<String> {
+        trimmed(&self.read_keys)
+    }
+}
+
+fn trimmed(keys: &[String]) -> Vec<String> {
+    keys.iter().map(|k| k.trim().to_owned()).filter(|k| !k.is_empty()).collect()
 }
 
 /// `boresim worker`.

@@ -112,7 +112,7 @@ impl Modify for BearerAuth {
             SecurityScheme::Http(
                 HttpBuilder::new()
                     .scheme(HttpAuthScheme::Bearer)
-                    .description(Some("An API key; required only when the server has API keys configured"))
+                    .description(Some("An API key: write endpoints need one when the server has API keys configured; reads under /v1/ need a read key (or an API key) when it has read keys configured"))
                     .build(),
             ),
         );

@@ -25,7 +25,7 @@ use tower_http::sensitive_headers::SetSensitiveRequestHeadersLayer;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use utoipa_swagger_ui::{Config, SwaggerUi};
 
-use super::auth::{ApiKeys, require_key};
+use super::auth::{AccessKeys, ApiKeys, require_key};
 use super::config::{ServeArgs, WorkerArgs, WorkerCmdArgs};
 use super::extract::BodyLimit;
 use super::problem::{add_request_context, method_not_allowed, not_found, panic_response};
@@ -158,9 +158,12 @@ pub async fn spawn(args: ServeArgs) -> Result<Server, ServiceError> {
 fn app(state: AppState, args: &ServeArgs) -> Router {
     let limit = state.limits.body_limit;
     let (api, _) = openapi::router();
-    let keys = ApiKeys::new(&args.keys());
-    if keys.enabled() {
+    let keys = AccessKeys { write: ApiKeys::new(&args.keys()), read: ApiKeys::new(&args.read_keys()) };
+    if keys.write.enabled() {
         tracing::info!(keys = args.keys().len(), "API keys required for POST and DELETE");
+    }
+    if keys.read.enabled() {
+        tracing::info!(keys = args.read_keys().len(), "read keys (or API keys) required for GET under /v1/");
     }
     let request_id = HeaderName::from_static("x-request-id");
     let router = api

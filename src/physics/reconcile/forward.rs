@@ -373,6 +373,11 @@ pub struct Evaluator<'a> {
     /// Configuration index of every record.
     pub config_of: Vec<usize>,
     cache: Mutex<Vec<CacheEntry>>,
+    /// Structural keys solved so far. Why a set and not a count of cache misses: Jacobian columns and multistart
+    /// scans share this evaluator across rayon threads, so which lookups miss (two threads missing one key at
+    /// once, an entry evicted a moment earlier) depends on timing; the distinct keys do not, so the reported
+    /// number of solves is identical for any thread count and schedule.
+    solved: Mutex<std::collections::HashSet<Vec<u64>>>,
     solves: AtomicUsize,
 }
 
@@ -417,11 +422,12 @@ impl<'a> Evaluator<'a> {
             damping,
             config_of,
             cache: Mutex::new(vec![]),
+            solved: Mutex::new(Default::default()),
             solves: AtomicUsize::new(0),
         }
     }
 
-    /// Modal solves done so far (cache misses × active records).
+    /// Modal solves done so far: distinct structural parameter sets × the active records solved for each.
     pub fn solves(&self) -> usize {
         self.solves.load(Ordering::Relaxed)
     }
@@ -479,7 +485,6 @@ impl<'a> Evaluator<'a> {
             apply_extension(&mut bar, rec, &ext).map_err(beam)?;
             let model = bar.beam_model().map_err(beam)?;
             let sol = ModalSolution::solve(&model, self.model_modes(r)).map_err(beam)?;
-            self.solves.fetch_add(1, Ordering::Relaxed);
             let tip = bar.tip_z_m();
             let (zs, zi) = (tip - rec.sensor_from_tip_m, tip - rec.impact_from_tip_m);
             let n = sol.modes().len();
@@ -492,6 +497,12 @@ impl<'a> Evaluator<'a> {
                 phi_impact,
                 gamma,
             }));
+        }
+        let solved_records = out.iter().filter(|m| m.is_some()).count();
+        if let Ok(mut seen) = self.solved.lock()
+            && seen.insert(key.clone())
+        {
+            self.solves.fetch_add(solved_records, Ordering::Relaxed);
         }
         let v = Arc::new(out);
         if let Ok(mut c) = self.cache.lock() {

@@ -22,11 +22,11 @@ use crate::service::store::{JobRow, ListQuery, NewJob, Submitted};
 const QUEUE_FULL_RETRY: std::time::Duration = std::time::Duration::from_secs(5);
 
 problems!(SubmitProblems: 400, 401, 413, 415, 422, 429, 500, 503);
-problems!(ListProblems: 400, 500, 503);
-problems!(GetProblems: 400, 404, 500, 503);
+problems!(ListProblems: 400, 401, 500, 503);
+problems!(GetProblems: 400, 401, 404, 500, 503);
 problems!(CancelProblems: 400, 401, 404, 409, 500, 503);
-problems!(ResultProblems: 400, 404, 409, 500, 503);
-problems!(PlotProblems: 400, 404, 409, 500, 503);
+problems!(ResultProblems: 400, 401, 404, 409, 500, 503);
+problems!(PlotProblems: 400, 401, 404, 409, 500, 503);
 
 fn time(ms: i64) -> DateTime<Utc> {
     Utc.timestamp_millis_opt(ms).single().unwrap_or_default()
@@ -126,7 +126,11 @@ pub async fn submit_document(s: &AppState, doc: &JobDocument) -> Result<Submitte
         JobSpec::try_from(doc)?
     } else {
         let files = crate::service::routes::uploads::prefetch(s.store.as_ref(), &refs).await?;
-        crate::service::dto::to_spec(doc, &files)?
+        // parsing and validating recordings (up to the upload limit each) is CPU work: off the async threads
+        let doc = doc.clone();
+        tokio::task::spawn_blocking(move || crate::service::dto::to_spec(&doc, &files))
+            .await
+            .map_err(|e| ApiError::Internal(format!("recording validation task: {e}")))??
     };
     check_budget(&spec, s.limits.max_work_units, s.limits.max_parts)?;
     let input = canonical_json(doc).map_err(|e| ApiError::Internal(format!("canonical form: {e}")))?;
@@ -170,7 +174,8 @@ pub async fn submit_document(s: &AppState, doc: &JobDocument) -> Result<Submitte
         ("limit" = Option<u32>, Query, description = "Page size (default 20)", minimum = 1, maximum = 100),
         ("cursor" = Option<Uuid>, Query, description = "`next_cursor` of the previous page"),
     ),
-    responses((status = 200, description = "A page of jobs", body = JobListDoc), ListProblems))]
+    responses((status = 200, description = "A page of jobs", body = JobListDoc), ListProblems),
+    security((), ("bearer" = [])))]
 pub async fn list(State(s): State<AppState>, p: ListParams) -> Result<axum::Json<JobListDoc>, ApiError> {
     let q = ListQuery { status: p.status, kind: p.kind, before: p.cursor, limit: p.limit + 1 };
     let rows = s.store.list(&q).await?;
@@ -183,7 +188,8 @@ pub async fn list(State(s): State<AppState>, p: ListParams) -> Result<axum::Json
 /// A job's status, progress and (when failed) error.
 #[utoipa::path(get, path = "/v1/jobs/{id}", tag = "jobs", operation_id = "get_job",
     params(("id" = Uuid, Path, description = "Job id")),
-    responses((status = 200, description = "The job", body = JobStatusDoc), GetProblems))]
+    responses((status = 200, description = "The job", body = JobStatusDoc), GetProblems),
+    security((), ("bearer" = [])))]
 pub async fn get_job(State(s): State<AppState>, JobId(id): JobId) -> Result<axum::Json<JobStatusDoc>, ApiError> {
     let row = s.store.get(id).await?.ok_or_else(|| ApiError::NotFound(format!("job {id}")))?;
     Ok(axum::Json(status_doc(&row)?))
@@ -227,7 +233,8 @@ pub async fn cancel(State(s): State<AppState>, JobId(id): JobId) -> Result<Respo
 /// says why).
 #[utoipa::path(get, path = "/v1/jobs/{id}/result", tag = "jobs", operation_id = "get_job_result",
     params(("id" = Uuid, Path, description = "Job id")),
-    responses((status = 200, description = "The result document", body = JobResultDoc), ResultProblems))]
+    responses((status = 200, description = "The result document", body = JobResultDoc), ResultProblems),
+    security((), ("bearer" = [])))]
 pub async fn result(State(s): State<AppState>, JobId(id): JobId) -> Result<Response, ApiError> {
     let (_, json) = stored_result(&s, id).await?;
     let mut resp = (StatusCode::OK, json).into_response();
@@ -269,7 +276,8 @@ pub(crate) async fn stored_result_value(s: &AppState, id: Uuid) -> Result<(JobRo
 #[utoipa::path(get, path = "/v1/jobs/{id}/plots/{name}", tag = "jobs", operation_id = "get_job_plot",
     params(("id" = Uuid, Path, description = "Job id"),
         ("name" = String, Path, description = "Plot name (a key of the result's `plots`)", pattern = "^[a-z0-9_]{1,64}$")),
-    responses((status = 200, description = "The plot", content_type = "image/svg+xml", body = String), PlotProblems))]
+    responses((status = 200, description = "The plot", content_type = "image/svg+xml", body = String), PlotProblems),
+    security((), ("bearer" = [])))]
 pub async fn plot(
     State(s): State<AppState>,
     path: Result<axum::extract::Path<(String, String)>, axum::extract::rejection::PathRejection>,

@@ -26,7 +26,7 @@ use crate::service::state::AppState;
 use crate::service::store::{Store, UploadMeta};
 
 problems!(UploadProblems: 400, 401, 413, 415, 422, 500, 503);
-problems!(UploadGetProblems: 400, 404, 500, 503);
+problems!(UploadGetProblems: 400, 401, 404, 500, 503);
 
 /// The prefix of a job document's `file` that names an upload.
 pub const UPLOAD_PREFIX: &str = "upload:";
@@ -136,7 +136,10 @@ pub async fn upload(
     if bytes.is_empty() {
         return Err(bad("/file", format!("'{filename}' is empty (0 bytes)")));
     }
-    let id = sha256_hex_bytes(&bytes);
+    // hashing up to the upload limit is CPU work: off the async threads
+    let (id, bytes) = tokio::task::spawn_blocking(move || (sha256_hex_bytes(&bytes), bytes))
+        .await
+        .map_err(|e| ApiError::Internal(format!("upload hashing task: {e}")))?;
     if let Some(c) = claimed {
         if !is_sha256_hex(&c) {
             return Err(bad("/sha256", format!("must be 64 hex digits, got {c:?}")));
@@ -162,7 +165,8 @@ pub async fn upload(
 /// An upload's metadata.
 #[utoipa::path(get, path = "/v1/uploads/{id}", tag = "uploads", operation_id = "get_upload",
     params(("id" = String, Path, description = "Hex SHA-256 of the file", pattern = "^[0-9a-f]{64}$")),
-    responses((status = 200, description = "The upload", body = UploadDoc), UploadGetProblems))]
+    responses((status = 200, description = "The upload", body = UploadDoc), UploadGetProblems),
+    security((), ("bearer" = [])))]
 pub async fn get_upload(
     State(s): State<AppState>,
     path: Result<Path<String>, PathRejection>,
