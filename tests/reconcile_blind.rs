@@ -22,14 +22,11 @@ mod support;
 
 use std::time::Instant;
 
-use boresim::jobs;
-use boresim::physics::{NeverCancel, NoProgress};
 use boresim::service::dto::recordings::DirResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use rayon::prelude::*;
 use serde_json::Value;
 use support::adapter::reconcile_job;
-use support::scoring::{Outcome, table};
+use support::scoring::{Outcome, run_job, table};
 
 /// The master seed of the blind corpus: the first 64 bits of the id of the commit that froze the rule,
 /// bae7ea243eb5cd883c0c806fd44e63bc3d93699b (README, "Proof on a blind corpus").
@@ -54,39 +51,9 @@ fn run(seed: u64, kind: &blind::SetKind) -> Outcome {
     let truth = blind::generate_set(seed, kind, dir.path()).expect("blind set");
     let manifest: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("manifest.json")).unwrap()).unwrap();
-    let job = reconcile_job(&manifest, "");
-    let outcome = |chosen, alternatives, skipped, verdict, error| Outcome {
-        effect: truth.effect.clone(),
-        seed,
-        chosen,
-        alternatives,
-        skipped,
-        seconds: t.elapsed().as_secs_f64(),
-        truth: format!(
-            "{}{}",
-            truth.form,
-            if truth.bad_records.is_empty() { String::new() } else { format!(" (bad: {:?})", truth.bad_records) }
-        ),
-        verdict,
-        error,
-    };
-    let doc: JobDocument = serde_json::from_value(job).expect("job document");
-    let result = to_spec(&doc, &DirResolver(dir.path().to_path_buf()))
-        .map_err(|e| format!("{} ({})", e.reason, e.pointer))
-        .and_then(|spec| jobs::run(&spec, &NoProgress, &NeverCancel).map_err(|e| e.to_string()));
-    match result {
-        Err(e) => outcome(Vec::new(), Vec::new(), 0, String::new(), Some(e)),
-        Ok(out) => {
-            let v: Value = serde_json::to_value(JobResultDoc::from(&out)).unwrap();
-            let names = |x: &Value| -> Vec<String> {
-                x.as_array().into_iter().flatten().filter_map(|c| c.as_str().map(str::to_string)).collect()
-            };
-            let chosen = names(&v["chosen"]);
-            let alternatives = v["ambiguous_with"].as_array().into_iter().flatten().map(names).collect();
-            let skipped = v["skipped"].as_array().map_or(0, Vec::len);
-            outcome(chosen, alternatives, skipped, v["verdict"].as_str().unwrap_or_default().to_string(), None)
-        }
-    }
+    let bad = if truth.bad_records.is_empty() { String::new() } else { format!(" (bad: {:?})", truth.bad_records) };
+    let files = DirResolver(dir.path().to_path_buf());
+    run_job(truth.effect.clone(), seed, format!("{}{bad}", truth.form), reconcile_job(&manifest, ""), &files, t)
 }
 
 #[test]

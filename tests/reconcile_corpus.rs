@@ -17,13 +17,9 @@ mod support;
 
 use std::time::Instant;
 
-use boresim::jobs;
-use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use rayon::prelude::*;
-use serde_json::Value;
 use support::adapter::{MemoryFiles, reconcile_job};
-use support::scoring::{Outcome, table};
+use support::scoring::{Outcome, run_job, table};
 use support::truth::devset::{EFFECTS, dev_set};
 
 /// Seeds of the effect sets (every effect once per seed) and of the controls.
@@ -33,40 +29,10 @@ const CONTROL_SEEDS: [u64; 6] = [1, 2, 3, 4, 5, 6];
 fn run(effect: Option<&'static str>, seed: u64) -> Outcome {
     let t = Instant::now();
     let set = dev_set(effect, seed).expect("dev set");
-    let job = reconcile_job(&set.manifest, "");
-    let outcome = |chosen, alternatives, skipped, verdict, error| Outcome {
-        effect: effect.map(str::to_string),
-        seed,
-        chosen,
-        alternatives,
-        skipped,
-        seconds: t.elapsed().as_secs_f64(),
-        truth: format!(
-            "{}{}",
-            set.truth,
-            if set.bad.is_empty() { String::new() } else { format!(" (bad: {:?})", set.bad) }
-        ),
-        verdict,
-        error,
-    };
-    let doc: JobDocument = serde_json::from_value(job).expect("job document");
+    let bad = if set.bad.is_empty() { String::new() } else { format!(" (bad: {:?})", set.bad) };
     let files = MemoryFiles(set.files.clone());
-    let result = to_spec(&doc, &files)
-        .map_err(|e| format!("{} ({})", e.reason, e.pointer))
-        .and_then(|spec| jobs::run(&spec, &NoProgress, &NeverCancel).map_err(|e| e.to_string()));
-    match result {
-        Err(e) => outcome(Vec::new(), Vec::new(), 0, String::new(), Some(e)),
-        Ok(out) => {
-            let v: Value = serde_json::to_value(JobResultDoc::from(&out)).unwrap();
-            let names = |x: &Value| -> Vec<String> {
-                x.as_array().into_iter().flatten().filter_map(|c| c.as_str().map(str::to_string)).collect()
-            };
-            let chosen = names(&v["chosen"]);
-            let alternatives = v["ambiguous_with"].as_array().into_iter().flatten().map(names).collect();
-            let skipped = v["skipped"].as_array().map_or(0, Vec::len);
-            outcome(chosen, alternatives, skipped, v["verdict"].as_str().unwrap_or_default().to_string(), None)
-        }
-    }
+    let job = reconcile_job(&set.manifest, "");
+    run_job(effect.map(str::to_string), seed, format!("{}{bad}", set.truth), job, &files, t)
 }
 
 #[test]

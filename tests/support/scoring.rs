@@ -5,6 +5,55 @@
 //! contain it; *wrong_in_ambiguity* when an "A or B" answer leaves it out; *missed* when nothing was claimed. A control
 //! is *clean* when nothing was claimed. A set whose job failed is *failed*.
 
+use std::time::Instant;
+
+use boresim::jobs;
+use boresim::physics::{NeverCancel, NoProgress};
+use boresim::service::dto::recordings::FileResolver;
+use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
+use serde_json::Value;
+
+/// Run one corpus set's `reconcile` job document through the job path (`to_spec` → `jobs::run` → the result
+/// document) with its files from `files`, and read the outcome off the result: chosen, alternatives, skipped records,
+/// verdict, or the error. `truth` is the set's description for the table; `started` when the set's work began.
+pub fn run_job(
+    effect: Option<String>,
+    seed: u64,
+    truth: String,
+    job: Value,
+    files: &dyn FileResolver,
+    started: Instant,
+) -> Outcome {
+    let outcome = |chosen, alternatives, skipped, verdict, error| Outcome {
+        effect: effect.clone(),
+        seed,
+        chosen,
+        alternatives,
+        skipped,
+        seconds: started.elapsed().as_secs_f64(),
+        truth: truth.clone(),
+        verdict,
+        error,
+    };
+    let doc: JobDocument = serde_json::from_value(job).expect("job document");
+    let result = to_spec(&doc, files)
+        .map_err(|e| format!("{} ({})", e.reason, e.pointer))
+        .and_then(|spec| jobs::run(&spec, &NoProgress, &NeverCancel).map_err(|e| e.to_string()));
+    match result {
+        Err(e) => outcome(Vec::new(), Vec::new(), 0, String::new(), Some(e)),
+        Ok(out) => {
+            let v: Value = serde_json::to_value(JobResultDoc::from(&out)).unwrap();
+            let names = |x: &Value| -> Vec<String> {
+                x.as_array().into_iter().flatten().filter_map(|c| c.as_str().map(str::to_string)).collect()
+            };
+            let chosen = names(&v["chosen"]);
+            let alternatives = v["ambiguous_with"].as_array().into_iter().flatten().map(names).collect();
+            let skipped = v["skipped"].as_array().map_or(0, Vec::len);
+            outcome(chosen, alternatives, skipped, v["verdict"].as_str().unwrap_or_default().to_string(), None)
+        }
+    }
+}
+
 /// One set's outcome.
 #[derive(Debug, Clone)]
 pub struct Outcome {
