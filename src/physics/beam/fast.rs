@@ -31,7 +31,7 @@ use super::BeamError;
 use super::dsm::{Banded, PieceProps};
 use super::member::{MemberField, Regime, mass_matrix};
 use super::model::{Attachment, BeamModel, BeamTheory, EndSupport};
-use super::roots::{self, Count, End};
+use super::roots::{self, Count};
 
 /// Largest λl of a member on the oscillating branch at the mesh frequency (see the module docs).
 pub(crate) const MAX_MEMBER_WAVE: f64 = 4.0;
@@ -287,7 +287,6 @@ pub(crate) struct FastSolution {
 /// Lowest `n_modes` modes of an Euler–Bernoulli model; `max_wave` is the member bound ([`MAX_MEMBER_WAVE`] in
 /// production; the tests raise it to exercise J0).
 pub(crate) fn solve(model: &BeamModel, n_modes: usize, max_wave: f64) -> Result<FastSolution, BeamError> {
-    let rel_tol = 4.0 * f64::EPSILON * 16.0;
     let mut evaluations = 0usize;
     // Upper bracket: a bending-wave estimate of mode n_modes over the whole length, doubled until the count covers
     // it. The mesh follows the bracket, so a tight start keeps members few.
@@ -329,14 +328,7 @@ pub(crate) fn solve(model: &BeamModel, n_modes: usize, max_wave: f64) -> Result<
     if zero.negative > 0 || zero.min_relative_pivot < 1e-11 {
         return Err(BeamError::NotSupported);
     }
-    let omegas = roots::isolate_and_solve(
-        n_modes,
-        End { omega: 0.0, at: zero },
-        End { omega: omega_hi, at: top },
-        rel_tol,
-        &mut evaluations,
-        |omega| mesh.count(omega),
-    )?;
+    let omegas = roots::lowest_modes(n_modes, zero, omega_hi, top, &mut evaluations, |omega| mesh.count(omega))?;
     let mut modes = Vec::with_capacity(n_modes);
     let mut max_residual: f64 = 0.0;
     let mut max_norm_err: f64 = 0.0;
@@ -366,7 +358,7 @@ pub(crate) fn solve(model: &BeamModel, n_modes: usize, max_wave: f64) -> Result<
         mesh,
         modes,
         count_evaluations: evaluations,
-        relative_tolerance: rel_tol,
+        relative_tolerance: roots::REL_TOL,
         max_shape_residual: max_residual,
         max_normalisation_error: max_norm_err,
     })

@@ -30,7 +30,7 @@ use super::BeamError;
 use super::dsm::{Mesh, PieceFieldMap, piece_field};
 use super::fast::{self, FastMesh, FastMode};
 use super::model::{Attachment, BeamModel, BeamTheory};
-use super::roots::{self, End};
+use super::roots;
 
 /// Largest number of modes one solve returns (the 1–10, with room for reconcile's internal use).
 pub const MAX_MODES: usize = 20;
@@ -211,18 +211,10 @@ impl ModalSolution {
             mesh = Mesh::new(model, omega_hi);
         }
         // Per mode: count bisection until the bracket isolates it, then Brent on det K (super::roots).
-        let rel_tol = 4.0 * f64::EPSILON * 16.0;
         let zero = mesh.count(0.0)?;
         let top = mesh.count(omega_hi)?;
         evaluations += 2;
-        let omegas = roots::isolate_and_solve(
-            n_modes,
-            End { omega: 0.0, at: zero },
-            End { omega: omega_hi, at: top },
-            rel_tol,
-            &mut evaluations,
-            |omega| mesh.count(omega),
-        )?;
+        let omegas = roots::lowest_modes(n_modes, zero, omega_hi, top, &mut evaluations, |omega| mesh.count(omega))?;
         let mut modes = Vec::with_capacity(n_modes);
         let mut max_residual: f64 = 0.0;
         let mut max_norm_err: f64 = 0.0;
@@ -251,7 +243,7 @@ impl ModalSolution {
         let diagnostics = SolverDiagnostics {
             pieces: mesh.pieces.len(),
             count_evaluations: evaluations,
-            relative_tolerance: rel_tol,
+            relative_tolerance: roots::REL_TOL,
             max_shape_residual: max_residual,
             max_normalisation_error: max_norm_err,
         };

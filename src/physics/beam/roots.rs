@@ -28,6 +28,27 @@ impl Count {
     }
 }
 
+/// Relative bracket width in ω at which both paths stop (~1.4e-14).
+pub(crate) const REL_TOL: f64 = 4.0 * f64::EPSILON * 16.0;
+
+/// The lowest `n_modes` natural frequencies [rad/s] in [0, `omega_hi`] from the counts there (`zero`, `top`) to
+/// [`REL_TOL`]: the entry point both paths call.
+pub(crate) fn lowest_modes<F>(
+    n_modes: usize,
+    zero: Count,
+    omega_hi: f64,
+    top: Count,
+    evaluations: &mut usize,
+    eval: F,
+) -> Result<Vec<f64>, BeamError>
+where
+    F: FnMut(f64) -> Result<Count, BeamError>,
+{
+    let lo = End { omega: 0.0, at: zero };
+    let hi = End { omega: omega_hi, at: top };
+    isolate_and_solve(n_modes, lo, hi, REL_TOL, evaluations, eval)
+}
+
 /// Bracket end: ω with its evaluation.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct End {
@@ -37,7 +58,7 @@ pub(crate) struct End {
 
 /// The lowest `n_modes` natural frequencies [rad/s] between `lo0` (count 0, usually ω = 0) and `hi0` (count ≥
 /// `n_modes`), to relative width `rel_tol`; `eval` is the count at ω and `evaluations` counts its calls.
-pub(crate) fn isolate_and_solve<F>(
+fn isolate_and_solve<F>(
     n_modes: usize,
     lo0: End,
     hi0: End,
