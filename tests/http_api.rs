@@ -8,17 +8,7 @@ mod common;
 use common::{Backend, TestDb, TestServer, example, local_result, modal_job};
 use serde_json::{Value, json};
 
-backend_cases!(Backend::Sqlite;
-    submit_poll_result_for_every_example,
-    identical_resubmission_is_deduplicated,
-    cancel_queued_and_finished,
-    cancel_running,
-    pagination_and_filters,
-    restart_finishes_accepted_jobs,
-    shutdown_releases_running_jobs,
-    queue_full_is_429,
-    cancel_running_sweep,
-);
+with_shared_cases!(backend_cases; Backend::Sqlite);
 
 /// One row of the bad-input table (README, "Bad inputs").
 struct Bad {

@@ -30,23 +30,13 @@ type Case = (&'static str, fn() -> CaseFuture);
 
 /// The shared cases on PostgreSQL, by name.
 macro_rules! pg_cases {
-    ($($name:ident),+ $(,)?) => {
+    (; $($name:ident),+ $(,)?) => {
         vec![$((stringify!($name), (|| Box::pin(common::cases::$name(Backend::Postgres)) as CaseFuture) as fn() -> CaseFuture)),+]
     };
 }
 
 fn cases() -> Vec<Case> {
-    let mut c = pg_cases!(
-        submit_poll_result_for_every_example,
-        identical_resubmission_is_deduplicated,
-        cancel_queued_and_finished,
-        cancel_running,
-        pagination_and_filters,
-        restart_finishes_accepted_jobs,
-        shutdown_releases_running_jobs,
-        queue_full_is_429,
-        cancel_running_sweep,
-    );
+    let mut c = with_shared_cases!(pg_cases;);
     c.push((
         "three_worker_processes_share_a_sweep_and_survive_a_sigkill",
         (|| Box::pin(three_worker_processes_share_a_sweep_and_survive_a_sigkill()) as CaseFuture) as fn() -> CaseFuture,

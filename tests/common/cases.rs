@@ -20,6 +20,24 @@ macro_rules! backend_cases {
     };
 }
 
+/// The cases every backend runs, named once: `with_shared_cases!(m; args)` expands to `m!(args; case, case, …)`.
+#[macro_export]
+macro_rules! with_shared_cases {
+    ($m:ident; $($args:tt)*) => {
+        $m! {$($args)*;
+            submit_poll_result_for_every_example,
+            identical_resubmission_is_deduplicated,
+            cancel_queued_and_finished,
+            cancel_running,
+            pagination_and_filters,
+            restart_finishes_accepted_jobs,
+            shutdown_releases_running_jobs,
+            queue_full_is_429,
+            cancel_running_sweep,
+        }
+    };
+}
+
 /// Every job kind of `examples/thesis/` (its cheapest example, shrunk to test size): submit → poll → result,
 /// equal to the library's result for the same document (split kinds go through parts and merge).
 pub async fn submit_poll_result_for_every_example(backend: Backend) {
