@@ -97,3 +97,22 @@ fn blind_corpus_names_the_effects_and_keeps_controls_clean() {
     assert!(wrong <= max_wrong, "wrong alone {wrong} ({:.1} %) > {max_wrong}", 100.0 * wrong_rate);
     assert!(clean >= 5.0 / 6.0 - 1e-9, "controls clean {:.1} % < 5/6", 100.0 * clean);
 }
+
+/// `BORESIM_DUMP_BLIND=<seed>:<effect or control>:<dir>` writes one set of a *seen* corpus (its files, manifest,
+/// truth and the job document) to `<dir>` for inspection with the CLI. Development only: a set of the corpus that
+/// proves the frozen rule must not be dumped before its run.
+#[test]
+fn dump() {
+    let Ok(spec) = std::env::var("BORESIM_DUMP_BLIND") else { return };
+    let parts: Vec<&str> = spec.splitn(3, ':').collect();
+    let kind = match EFFECTS.iter().find(|e| **e == parts[1]) {
+        Some(e) => blind::SetKind::Effect(e),
+        None => blind::SetKind::Control,
+    };
+    let dir = std::path::Path::new(parts[2]);
+    std::fs::create_dir_all(dir).unwrap();
+    let truth = blind::generate_set(parts[0].parse().unwrap(), &kind, dir).expect("blind set");
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    std::fs::write(dir.join("job.json"), serde_json::to_string_pretty(&reconcile_job(&manifest, "")).unwrap()).unwrap();
+    println!("{}: {} (bad {:?})", dir.display(), truth.form, truth.bad_records);
+}

@@ -43,6 +43,12 @@ pub fn run_job(
         Err(e) => outcome(Vec::new(), Vec::new(), 0, String::new(), Some(e)),
         Ok(out) => {
             let v: Value = serde_json::to_value(JobResultDoc::from(&out)).unwrap();
+            // BORESIM_CORPUS_DUMP=<dir>: keep every set's result document for inspection (development only)
+            if let Ok(dir) = std::env::var("BORESIM_CORPUS_DUMP") {
+                let name = format!("{}-{seed}.json", effect.as_deref().unwrap_or("control"));
+                let _ = std::fs::create_dir_all(&dir);
+                let _ = std::fs::write(std::path::Path::new(&dir).join(name), serde_json::to_vec_pretty(&v).unwrap());
+            }
             let names = |x: &Value| -> Vec<String> {
                 x.as_array().into_iter().flatten().filter_map(|c| c.as_str().map(str::to_string)).collect()
             };

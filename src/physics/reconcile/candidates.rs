@@ -393,14 +393,18 @@ impl Candidate {
                 if !c.has_amplitude_features {
                     return Err("needs FRF amplitudes (impact recordings with force, or FRFs)".into());
                 }
-                let (lo, hi) = (1.05 * c.measured_max_hz, 30.0 * c.measured_max_hz);
+                // the resonance may lie inside the measured band: it then shows as a line of its own at f_s in
+                // every record (the forward model offers it to the matching), and the modes above it roll off
+                let (lo, hi) = (c.measured_min_hz, 30.0 * c.measured_max_hz);
+                let mut starts = log_starts(lo, hi, 5);
+                starts.extend(c.suspicious_hz.iter().copied().filter(|f| *f > lo && *f < hi));
                 vec![ParamDef {
                     name: "frequency_hz",
                     unit: "Hz",
                     min: lo,
                     max: hi,
                     scale: Scale::Log,
-                    starts: log_starts(lo, hi, 5),
+                    starts,
                     null: hi,
                 }]
             }

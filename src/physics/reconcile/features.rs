@@ -40,6 +40,10 @@ pub struct MeasuredMode {
     pub peak_receptance_m_n: Option<f64>,
     /// |r| of the fitted modal constant [1/kg] and its relative standard uncertainty (impact records).
     pub modal_constant: Option<(f64, f64)>,
+    /// The line stays at one frequency across configurations while the bar's modes move
+    /// ([`mark_persistent_lines`]): a line of the fixture, sensor or housing, not of the bar. A model may leave it
+    /// unmatched at a fixed cost ([`super::forward`]'s unexplained-line entries).
+    pub persistent_line: bool,
 }
 
 /// Everything measured in one record.
@@ -136,6 +140,58 @@ pub fn unusable_reason(analysis: &RecordingAnalysis) -> Option<String> {
     None
 }
 
+/// Relative frequency window within which lines of different configurations count as the same line.
+pub const PERSISTENT_TOLERANCE: f64 = 0.015;
+
+/// Marks the *persistent lines*: a measured line is one when lines within ±[`PERSISTENT_TOLERANCE`] of it appear in
+/// at least three configurations whose lowest measured modes span more than a factor 1.3 — the bar changed between
+/// them (its modes scale as 1/L²), the line did not. Two configurations can share a bar frequency by chance (mode 1
+/// of one overhang on mode 2 of another, a length ratio of 2.5), three cannot over L/D 3…10. Returns each persistent
+/// line (its mean frequency) with the configurations it was seen in.
+pub fn mark_persistent_lines(configurations: &[&str], measured: &mut [RecordFeatures]) -> Vec<(f64, Vec<String>)> {
+    let lowest: Vec<f64> =
+        measured.iter().map(|m| m.modes.iter().map(|x| x.frequency_hz).fold(f64::INFINITY, f64::min)).collect();
+    let mut flags: Vec<Vec<bool>> = measured.iter().map(|m| vec![false; m.modes.len()]).collect();
+    let mut lines: Vec<(f64, Vec<String>)> = Vec::new();
+    for r in 0..measured.len() {
+        for i in 0..measured[r].modes.len() {
+            let f = measured[r].modes[i].frequency_hz;
+            let mut configs: Vec<&str> = Vec::new();
+            let mut members: Vec<(usize, usize)> = Vec::new();
+            let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+            for (o, m) in measured.iter().enumerate() {
+                for (k, x) in m.modes.iter().enumerate() {
+                    if (x.frequency_hz / f - 1.0).abs() <= PERSISTENT_TOLERANCE {
+                        members.push((o, k));
+                        if !configs.contains(&configurations[o]) {
+                            configs.push(configurations[o]);
+                            lo = lo.min(lowest[o]);
+                            hi = hi.max(lowest[o]);
+                        }
+                    }
+                }
+            }
+            if configs.len() >= 3 && hi > 1.3 * lo {
+                for &(o, k) in &members {
+                    flags[o][k] = true;
+                }
+                if !lines.iter().any(|(g, _)| (g / f - 1.0).abs() <= PERSISTENT_TOLERANCE) {
+                    let mean = members.iter().map(|&(o, k)| measured[o].modes[k].frequency_hz).sum::<f64>()
+                        / members.len() as f64;
+                    lines.push((mean, configs.iter().map(|c| c.to_string()).collect()));
+                }
+            }
+        }
+    }
+    for (m, fl) in measured.iter_mut().zip(flags) {
+        for (x, f) in m.modes.iter_mut().zip(fl) {
+            x.persistent_line = f;
+        }
+    }
+    lines.sort_by(|a, b| a.0.total_cmp(&b.0));
+    lines
+}
+
 /// Analyse one record. `Err` is the reason the record is unusable.
 pub fn measure(record: &RecordInput) -> Result<RecordFeatures, String> {
     match &record.source {
@@ -149,6 +205,7 @@ pub fn measure(record: &RecordInput) -> Result<RecordFeatures, String> {
                     windows: Vec::new(),
                     peak_receptance_m_n: None,
                     modal_constant: None,
+                    persistent_line: false,
                 })
                 .collect(),
             response_order: 0,
@@ -217,6 +274,7 @@ pub fn measure(record: &RecordInput) -> Result<RecordFeatures, String> {
                     windows,
                     peak_receptance_m_n: peak,
                     modal_constant,
+                    persistent_line: false,
                 });
             }
             modes.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
@@ -406,5 +464,48 @@ impl FeatureSet {
 
     pub fn is_empty(&self) -> bool {
         self.features.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod persistent_tests {
+    use super::*;
+
+    fn rec(freqs: &[f64]) -> RecordFeatures {
+        let mut r = RecordFeatures::empty();
+        r.modes = freqs
+            .iter()
+            .map(|&f| MeasuredMode {
+                frequency_hz: f,
+                frequency_std_hz: 0.1,
+                damping: None,
+                windows: Vec::new(),
+                peak_receptance_m_n: None,
+                modal_constant: None,
+                persistent_line: false,
+            })
+            .collect();
+        r
+    }
+
+    #[test]
+    fn a_line_that_stays_while_the_bar_moves_is_persistent() {
+        // bar modes scale as 1/L²; a 2349 Hz sensor line is in every record, within 0.3 %
+        let mut m = vec![rec(&[2349.0, 2641.0]), rec(&[1394.0, 2350.5]), rec(&[867.0, 2346.0]), rec(&[486.0, 2352.0])];
+        let configs = ["a", "b", "c", "d"];
+        let lines = mark_persistent_lines(&configs, &mut m);
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        assert!((lines[0].0 - 2349.4).abs() < 1.0 && lines[0].1.len() == 4, "{lines:?}");
+        let flags: Vec<Vec<bool>> = m.iter().map(|r| r.modes.iter().map(|x| x.persistent_line).collect()).collect();
+        assert_eq!(flags, vec![vec![true, false], vec![false, true], vec![false, true], vec![false, true]]);
+    }
+
+    #[test]
+    fn two_configurations_sharing_a_frequency_or_repeat_hits_are_not() {
+        // mode 1 of one overhang on mode 2 of another (a length ratio of 2.5), and repeat hits of one configuration
+        let mut m = vec![rec(&[3100.0]), rec(&[495.0, 3105.0]), rec(&[3101.0]), rec(&[1200.0])];
+        let configs = ["a", "b", "a", "c"];
+        assert!(mark_persistent_lines(&configs, &mut m).is_empty());
+        assert!(m.iter().all(|r| r.modes.iter().all(|x| !x.persistent_line)));
     }
 }

@@ -147,6 +147,10 @@ pub struct PredictedModes {
     pub alias: Vec<bool>,
     /// The entry may be matched to a measured mode (empty: every entry).
     pub visible: Vec<bool>,
+    /// The entry is an *unexplained line*: the slot a persistent measured line takes when the model produces nothing
+    /// near it, with its matching cost in ln² units (empty: none). Only its frequency is compared, at a fixed
+    /// [`GHOST_SIGMAS`] residual.
+    pub ghost: Vec<Option<f64>>,
 }
 
 impl PredictedModes {
@@ -174,15 +178,50 @@ impl PredictedModes {
         self
     }
 
+    /// Appends the frequency-only lines after the modes and aliases: a line of the chain (`(f, None)`: the mounted
+    /// sensor's own resonance, which shows in H1 at f_s) or the unexplained-line slot of a persistent measured line
+    /// (`(f, Some(cost))`, matched at `cost` in ln² units on top of [`ALIAS_COST`]). Their modal constant is 0, so no
+    /// receptance sum sees them.
+    fn with_lines(mut self, lines: &[(f64, Option<f64>)]) -> Self {
+        let n = self.frequency_hz.len();
+        if self.visible.is_empty() {
+            self.visible = vec![true; n];
+        }
+        self.ghost.resize(n, None);
+        for &(f, ghost) in lines {
+            self.frequency_hz.push(f);
+            self.modal_constant.push(0.0);
+            self.damping.push(0.01);
+            self.chain_gain.push(1.0);
+            self.alias.push(true);
+            self.visible.push(true);
+            self.ghost.push(ghost);
+        }
+        self
+    }
+
+    /// Whether entry `j` is an unexplained-line slot.
+    pub fn is_ghost(&self, j: usize) -> bool {
+        self.ghost.get(j).is_some_and(|g| g.is_some())
+    }
+
     /// Measured → model assignment over the entries the matching may use (modes, and aliases that could be seen).
+    /// An unexplained-line slot costs its own cost on top of an alias's.
     fn matching_of(&self, measured_hz: &[f64]) -> Vec<usize> {
         let usable: Vec<usize> =
             (0..self.frequency_hz.len()).filter(|&j| self.visible.get(j).copied().unwrap_or(true)).collect();
         let hz: Vec<f64> = usable.iter().map(|&j| self.frequency_hz[j]).collect();
         let opt: Vec<bool> = usable.iter().map(|&j| self.alias[j]).collect();
-        match_modes_optional(measured_hz, &hz, &opt).into_iter().map(|j| usable[j]).collect()
+        let extra: Vec<f64> = usable.iter().map(|&j| self.ghost.get(j).copied().flatten().unwrap_or(0.0)).collect();
+        match_modes_costed(measured_hz, &hz, &opt, &extra).into_iter().map(|j| usable[j]).collect()
     }
 }
+
+/// The residual of a persistent line left unexplained (its frequency feature), in standard deviations: the χ² cost
+/// 10² = 100 of a line the model does not produce. Large enough that a baseline leaving lines unexplained is not
+/// consistent with noise; bounded, so that such a line cannot drag the calibration of the bar's own modes (before,
+/// it was matched to whatever entry lay nearest, thousands of σ away, and decided the fit).
+pub const GHOST_SIGMAS: f64 = 10.0;
 
 /// Measured-mode → model-mode assignment, per record.
 pub type Matching = Vec<Vec<usize>>;
@@ -206,14 +245,20 @@ const ALIAS_COST: f64 = 4e-4;
 /// [`ALIAS_COST`] when matched; the entries are matched in ascending frequency and the indices returned are the
 /// entries' own.
 pub fn match_modes_optional(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec<usize> {
+    match_modes_costed(measured_hz, model_hz, optional, &[])
+}
+
+/// [`match_modes_optional`] with an extra matching cost per model entry (ln² units; missing = 0).
+pub fn match_modes_costed(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..model_hz.len()).collect();
     order.sort_by(|&a, &b| model_hz[a].total_cmp(&model_hz[b]));
     let sorted: Vec<f64> = order.iter().map(|&i| model_hz[i]).collect();
     let opt: Vec<bool> = order.iter().map(|&i| optional.get(i).copied().unwrap_or(false)).collect();
-    match_sorted(measured_hz, &sorted, &opt).into_iter().map(|j| order[j]).collect()
+    let ext: Vec<f64> = order.iter().map(|&i| extra.get(i).copied().unwrap_or(0.0)).collect();
+    match_sorted(measured_hz, &sorted, &opt, &ext).into_iter().map(|j| order[j]).collect()
 }
 
-fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec<usize> {
+fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
     let skip = |j: usize| if optional.get(j).copied().unwrap_or(false) { 0.0 } else { SKIP_COST };
     let skips = |a: usize, b: usize| (a..b).map(skip).sum::<f64>();
     let (n, m) = (measured_hz.len(), model_hz.len());
@@ -234,6 +279,7 @@ fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec
     let d = |i: usize, j: usize| {
         (model_hz[j] / measured_hz[i]).ln().powi(2)
             + if optional.get(j).copied().unwrap_or(false) { ALIAS_COST } else { 0.0 }
+            + extra.get(j).copied().unwrap_or(0.0)
     };
     let inf = f64::INFINITY;
     // cost[i][j]: best cost with measured i on model j (measured 0..i matched, skips below j counted)
@@ -541,6 +587,7 @@ impl<'a> Evaluator<'a> {
                         chain_gain: cm.iter().map(|m| chain_gain(&ext, m.frequency_hz, self.options)).collect(),
                         alias: vec![false; cm.len()],
                         visible: Vec::new(),
+                        ghost: Vec::new(),
                     }
                 }
                 _ => {
@@ -552,6 +599,7 @@ impl<'a> Evaluator<'a> {
                         damping: zeta,
                         alias: vec![false; n],
                         visible: Vec::new(),
+                        ghost: Vec::new(),
                     }
                 }
             };
@@ -559,6 +607,16 @@ impl<'a> Evaluator<'a> {
                 Some((fs, lp)) => p.with_aliases(fs, &lp),
                 None => p,
             };
+            let mut lines: Vec<(f64, Option<f64>)> = Vec::new();
+            if let Some(f) = ext.sensor_resonance_hz {
+                lines.push((f, None));
+            }
+            for x in self.measured[r].modes.iter().filter(|x| x.persistent_line) {
+                // ghosting costs what a match GHOST_SIGMAS standard deviations off would (in ln² units)
+                let s = x.frequency_std_hz.hypot(self.options.frequency_floor_rel * x.frequency_hz);
+                lines.push((x.frequency_hz, Some((GHOST_SIGMAS * s / x.frequency_hz).ln_1p().powi(2))));
+            }
+            let p = if lines.is_empty() { p } else { p.with_lines(&lines) };
             out.push(Some(p));
         }
         Ok(out)
@@ -618,6 +676,11 @@ impl<'a> Evaluator<'a> {
             // a measured mode matched to an alias tells its frequency only
             if p.alias[j] && f.kind != FeatureKind::Frequency {
                 out.push(f.measured);
+                continue;
+            }
+            // a persistent line the model leaves unexplained costs a fixed GHOST_SIGMAS
+            if p.is_ghost(j) {
+                out.push(f.measured + GHOST_SIGMAS * f.sigma);
                 continue;
             }
             let z0 = || base.get(&(self.config_of[f.record], j)).copied().unwrap_or(p.damping[j]);
@@ -824,6 +887,19 @@ impl<'a> Evaluator<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_unexplained_line_slot_takes_the_extra_line_not_a_distant_alias() {
+        // model: mode 1 at 1000 Hz, an alias at 2500 Hz; measured: mode 1 and a fixture line at 2349 Hz with its own
+        // unexplained-line slot (optional, small cost): the line goes to its slot, not to the alias 6 % away
+        let model = [1000.0, 2500.0, 2349.0];
+        let optional = [false, true, true];
+        let extra = [0.0, 0.0, 1e-5];
+        assert_eq!(match_modes_costed(&[1001.0, 2349.0], &model, &optional, &extra), vec![0, 2]);
+        // with a mode of the model right at the line, the mode wins
+        let model = [1000.0, 2349.5, 2349.0];
+        assert_eq!(match_modes_costed(&[1001.0, 2349.0], &model, &[false, false, true], &extra), vec![0, 1]);
+    }
 
     #[test]
     fn matching_prefers_order_and_skips_unobserved_modes() {

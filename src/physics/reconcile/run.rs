@@ -376,8 +376,25 @@ pub(crate) fn candidate_context(
             .any(|(i, r)| recs[..i].iter().any(|o| o.configuration == r.configuration)),
         mean_damping: if damping.is_empty() { 0.01 } else { damping.iter().sum::<f64>() / damping.len() as f64 },
         max_window_displacement_m: if max_disp > 0.0 { max_disp } else { 1e-6 },
-        suspicious_hz: suspicious_frequencies(set, &base.residuals),
+        suspicious_hz: persistent_then_suspicious(measured, set, &base.residuals),
     }
+}
+
+/// The persistent lines (one frequency each), then the frequencies the baseline fits worst.
+fn persistent_then_suspicious(measured: &[RecordFeatures], set: &FeatureSet, residuals: &[f64]) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    for x in measured.iter().flat_map(|m| m.modes.iter()).filter(|x| x.persistent_line) {
+        if !out.iter().any(|f| (x.frequency_hz / f - 1.0).abs() <= super::features::PERSISTENT_TOLERANCE) {
+            out.push(x.frequency_hz);
+        }
+    }
+    out.truncate(3);
+    for f in suspicious_frequencies(set, residuals) {
+        if !out.contains(&f) {
+            out.push(f);
+        }
+    }
+    out
 }
 
 /// Frequencies of the measured modes the baseline fits worst (seeds for searches over a frequency parameter).
@@ -585,8 +602,10 @@ pub fn reconcile(
     cancel: &dyn Cancel,
 ) -> Result<ReconcileReport, ReconcileError> {
     problem.validate()?;
-    let (usable, measured, skipped, fallback_note) = measure_all(problem)?;
+    let (usable, mut measured, skipped, fallback_note) = measure_all(problem)?;
     let problem = &usable;
+    let configurations: Vec<&str> = problem.records.iter().map(|r| r.configuration.as_str()).collect();
+    let persistent = super::features::mark_persistent_lines(&configurations, &mut measured);
     progress.report(0.05);
     if cancel.is_cancelled() {
         return Err(ReconcileError::Cancelled);
@@ -734,7 +753,20 @@ pub fn reconcile(
         skipped,
         ambiguous_with,
         discriminating_measurement,
-        configuration_notes: configuration_notes(problem, &measured),
+        configuration_notes: persistent
+            .iter()
+            .map(|(f, cs)| {
+                format!(
+                    "a line at {f:.1} Hz appears at the same frequency (±{:.1} %) in {} configurations ({}) while the \
+                     bar's modes move between them: a line of the fixture, sensor or housing, not a mode of the bar; \
+                     a model that does not produce it leaves it unexplained at a fixed cost",
+                    100.0 * super::features::PERSISTENT_TOLERANCE,
+                    cs.len(),
+                    cs.join(", ")
+                )
+            })
+            .chain(configuration_notes(problem, &measured))
+            .collect(),
     };
     present::fill(&mut report, problem, &set, &measured, (&base, &base_eval), (after, &after_ctx_eval))?;
     progress.report(1.0);

@@ -8,11 +8,12 @@
 //! the best accepted single it extends, else the baseline). Of the accepted the lowest BIC wins; pairs are tried when
 //! the best single does not reach noise. Nothing accepted = no missing physics claimed.
 //!
-//! **Ambiguity**: another fitted model B is an equally good explanation of the chosen A when B is itself accepted
-//! against the *baseline* by the same rule (plausible, ΔBIC > 10, held-out gain > 3), its candidates are not A's plus
-//! more (a refinement of A is not an alternative to it), and BIC(B) − BIC(A) < `min_delta_bic` (10: "strong" evidence
-//! on the Kass–Raftery scale is what it takes to prefer one over the other). The verdict then says "A or B" and names
-//! the measurement that would tell them apart ([`super::discriminate`]).
+//! **Ambiguity**: another fitted model B is an equally good explanation of the chosen A when B is plausible, explains
+//! something (BIC(baseline) − BIC(B) > `min_delta_bic`), its candidates are not A's plus more (a refinement of A is
+//! not an alternative to it), and BIC(B) − BIC(A) < `min_delta_bic` (10: "strong" evidence on the Kass–Raftery scale
+//! is what it takes to prefer one over the other). B need not pass the held-out test itself: when the data cannot
+//! prefer A to B, A's held-out success does not make B wrong, and naming A alone would claim more than the data say.
+//! The verdict then says "A or B" and names the measurement that would tell them apart ([`super::discriminate`]).
 //!
 //! BIC counts every fitted parameter: the declared-uncertain ones, the candidate's, and the profiled per-configuration
 //! damping ratios (the same for every model of one reconciliation, so they cancel in every ΔBIC).
@@ -125,7 +126,6 @@ pub fn alternatives<'a>(
                 && s.implausible.is_empty()
                 && !chosen.candidates.iter().all(|c| s.candidates.contains(c))
                 && s.delta_bic_vs_baseline > rule.min_delta_bic
-                && s.heldout_gain_vs_baseline.is_some_and(|g| g > rule.min_heldout_gain)
                 && s.bic - chosen.bic < rule.min_delta_bic
         })
         .collect();
@@ -153,8 +153,9 @@ pub fn rule_text(problem: &ReconcileProblem) -> String {
          search bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the lowest BIC of the \
          accepted wins; when it is not consistent with noise (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + \
          {}·√(2/n)), pairs of the {} best candidates are tried and accepted by the same rule against it; another \
-         accepted explanation whose BIC is within {} of the chosen one's (and that is not the chosen one plus more) \
-         makes the verdict \"A or B\"; nothing accepted = no missing physics claimed",
+         plausible explanation that improves on the baseline and whose BIC is within {} of the chosen one's (and \
+         that is not the chosen one plus more) makes the verdict \"A or B\"; nothing accepted = no missing physics \
+         claimed",
         r.min_delta_bic, r.min_heldout_gain, r.noise_sigmas, r.noise_sigmas, problem.options.pair_pool, r.min_delta_bic
     )
 }
