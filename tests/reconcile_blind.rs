@@ -29,8 +29,9 @@ use support::adapter::reconcile_job;
 use support::scoring::{Outcome, run_job, table};
 
 /// The master seed of the blind corpus: the first 64 bits of the id of the commit that froze the rule,
-/// bae7ea243eb5cd883c0c806fd44e63bc3d93699b (README, "Proof on a blind corpus").
-const MASTER_SEED: Option<u64> = Some(0xbae7_ea24_3eb5_cd88);
+/// 39ba53bf5579d10727019a595f5c28f56d14c92b (README, "Proof on a blind corpus"). The first blind corpus (seed 0xbae7_ea24_3eb5_cd88, rule frozen in
+/// bae7ea24) is seen: it became development data for this freeze.
+const MASTER_SEED: Option<u64> = Some(0x39ba_53bf_5579_d107);
 
 const EFFECTS: [&str; 10] = [
     "timoshenko",
@@ -85,17 +86,17 @@ fn blind_corpus_names_the_effects_and_keeps_controls_clean() {
     let wrong = outcomes.iter().filter(|o| o.class() == "wrong").count();
     let wrong_rate = wrong as f64 / effect_sets.max(1) as f64;
     let controls = outcomes.len() - effect_sets;
-    // The target is ≥ 85 % named, ≤ 5 % wrong alone, every control clean. The one run after the freeze
-    // (full corpus, README and tests/data/blind-run/) came out at 50 % named, 2/30 wrong alone, 5/6 controls clean;
-    // on the CI part 6/10 named, 1 wrong alone, 5/6 clean. These floors guard that measured level against
-    // regressions; they are not the target, which is not met.
+    // The target is ≥ 85 % named, ≤ 5 % wrong alone, every control clean. The one run of this corpus after
+    // its freeze (39ba53bf; full corpus, README and tests/data/blind-run/freeze-39ba53bf.txt) came out at 14/30 =
+    // 46.7 % named, 3/30 wrong alone, 6/6 controls clean; on the CI part 4/10 named, 1 wrong alone, 6/6 clean. These
+    // floors guard that measured level against regressions; they are not the target, which is not met.
     if full {
         assert!(outcomes.len() >= 30 && controls >= 6, "{} sets with {controls} controls", outcomes.len());
     }
-    let (min_named, max_wrong) = if full { (0.50, 2) } else { (0.60, 1) };
+    let (min_named, max_wrong) = if full { (0.46, 3) } else { (0.40, 1) };
     assert!(named >= min_named, "named {:.1} % < {:.0} %", 100.0 * named, 100.0 * min_named);
     assert!(wrong <= max_wrong, "wrong alone {wrong} ({:.1} %) > {max_wrong}", 100.0 * wrong_rate);
-    assert!(clean >= 5.0 / 6.0 - 1e-9, "controls clean {:.1} % < 5/6", 100.0 * clean);
+    assert!(clean >= 1.0 - 1e-9, "controls clean {:.1} % < 100 %", 100.0 * clean);
 }
 
 /// `BORESIM_DUMP_BLIND=<seed>:<effect or control>:<dir>` writes one set of a *seen* corpus (its files, manifest,

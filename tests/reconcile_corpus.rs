@@ -55,11 +55,10 @@ fn development_corpus_names_the_effects_and_keeps_controls_clean() {
     println!("development corpus: {} sets, {:.0} s wall", outcomes.len(), t.elapsed().as_secs_f64());
     let (named, wrong, clean) = table(&outcomes, &EFFECTS);
     if only.is_none() {
-        // The target is ≥ 90 % named and no wrong effect named alone; the method reaches 70 % with 2 wrong on
-        // the full corpus (cf5c249) and 70 % with 1 wrong on the CI part (final code: the stiff-clamp fast path turned
-        // seed 12's mouth land into an "A or B" without it). These floors guard that level against regressions; they
-        // are not the target, which is not met.
-        let (min_named, max_wrong) = if full { (0.70, 2) } else { (0.70, 1) };
+        // The target is ≥ 90 % named and no wrong effect named alone; at the second freeze (39ba53bf) the
+        // method reaches 75 % with 2 wrong on the full corpus and 80 % with 1 wrong on the CI part (seed 12 and the
+        // controls). These floors guard that level against regressions; they are not the target, which is not met.
+        let (min_named, max_wrong) = if full { (0.75, 2) } else { (0.80, 1) };
         assert!(named >= min_named, "named {:.1} % < {:.0} %", 100.0 * named, 100.0 * min_named);
         assert!(wrong <= max_wrong, "{wrong} wrong effects named alone (> {max_wrong})");
         assert!(clean >= 1.0, "a control claimed missing physics");
