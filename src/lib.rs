@@ -8,3 +8,6 @@ pub mod formats;
 pub mod jobs;
 pub mod physics;
 pub mod service;
+
+#[cfg(test)]
+mod tidy_tests;
