@@ -1,6 +1,6 @@
 //! Tidy checks on the source tree itself (issue 12): the physics layer imports nothing above it, and no module
-//! import circle appears in `src/` beyond the ones listed in [`KNOWN_CIRCLES`] (a ratchet: the list may only
-//! shrink; a new circle fails the suite).
+//! import circle exists in `src/` (the six that existed when the check was written were removed by moving the
+//! shared piece of each into a module below both ends).
 //!
 //! Written by hand (a few dozen lines of path scanning) because `cargo modules` is not installable offline here.
 //! The graph is file-level: module A depends on module B when A's code names `crate::…` or `super::…` paths that
@@ -9,34 +9,6 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-
-/// Import circles that existed when the check was written, each as its sorted member modules. Issue 12 removes them;
-/// a circle not listed here fails [`no_new_import_circles`].
-const KNOWN_CIRCLES: &[&[&str]] = &[
-    &["formats::uff", "formats::uff_write"],
-    &["physics::impact::free", "physics::impact::sim"],
-    &["physics::reconcile::candidates", "physics::reconcile::problem"],
-    &[
-        "physics::reconcile::direction",
-        "physics::reconcile::discriminate",
-        "physics::reconcile::report",
-        "physics::reconcile::run",
-        "physics::reconcile::select",
-    ],
-    &["physics::signal::analyze", "physics::signal::impact"],
-    &[
-        "service::extract",
-        "service::locate",
-        "service::openapi",
-        "service::routes::jobs",
-        "service::routes::modal",
-        "service::routes::ops",
-        "service::routes::safe_depth",
-        "service::routes::uploads",
-        "service::state",
-        "service::worker",
-    ],
-];
 
 /// What `src/physics/` may not name.
 const FORBIDDEN_IN_PHYSICS: &[&str] =
@@ -301,13 +273,9 @@ fn physics_imports_nothing_above_it() {
 }
 
 #[test]
-fn no_new_import_circles() {
+fn no_import_circles() {
     let found = circles(&graph());
-    let known: Vec<Vec<String>> = KNOWN_CIRCLES.iter().map(|c| c.iter().map(|s| s.to_string()).collect()).collect();
-    let new: Vec<&Vec<String>> = found.iter().filter(|c| !known.contains(c)).collect();
-    assert!(new.is_empty(), "module import circles in src/ (not in KNOWN_CIRCLES):\n{new:#?}");
-    let gone: Vec<&Vec<String>> = known.iter().filter(|c| !found.contains(c)).collect();
-    assert!(gone.is_empty(), "circles fixed: remove them from KNOWN_CIRCLES:\n{gone:#?}");
+    assert!(found.is_empty(), "module import circles in src/ (each as its member modules):\n{found:#?}");
 }
 
 #[test]

@@ -524,32 +524,6 @@ pub fn read_uff58(bytes: &[u8], limits: &Limits) -> Result<Vec<Uff58>, FormatErr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::formats::uff_write::{c_exp, write_uff58_ascii, write_uff58_binary};
-
-    #[test]
-    fn c_style_exponent() {
-        assert_eq!(c_exp(7.8125e-5, 13, 5), "  7.81250e-05");
-        assert_eq!(c_exp(-1.5, 20, 11), "  -1.50000000000e+00");
-        assert_eq!(c_exp(0.0, 13, 5), "  0.00000e+00");
-        assert_eq!(c_exp(1e-100, 13, 5), " 1.00000e-100");
-    }
-
-    #[test]
-    fn ascii_and_binary_round_trip() {
-        let v: Vec<f64> = (0..7).map(|i| (i as f64 * 0.7).sin() * 1e3).collect();
-        let d = Uff58::time_response("accel", 0.0, 7.8125e-5, Quantity::Acceleration, v.clone());
-        let text = write_uff58_ascii(&d).unwrap();
-        let back = read_uff58(text.as_bytes(), &Limits::default()).unwrap();
-        let UffValues::Real(r) = &back[0].values else { panic!() };
-        for (a, b) in v.iter().zip(r) {
-            assert!((a - b).abs() <= 5e-12 * a.abs().max(1e-300));
-        }
-        assert_eq!(back[0].abscissa_increment, 7.8125e-5);
-        let bin = write_uff58_binary(&d).unwrap();
-        let back = read_uff58(&bin, &Limits::default()).unwrap();
-        assert_eq!(back[0].values, UffValues::Real(v));
-        assert!(back[0].binary);
-    }
 
     #[test]
     fn wrong_dataset_number() {

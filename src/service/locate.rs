@@ -10,6 +10,11 @@
 use std::sync::OnceLock;
 
 use serde_json::Value;
+use utoipa::{PartialSchema, ToSchema};
+
+use super::dto::JobDocument;
+use super::dto::api::ModalRequestDoc;
+use super::dto::stability::SafeDepthRequestDoc;
 
 /// The pointer of the field a serde data error (`reason`) is about, if it can be found unambiguously.
 pub fn locate(doc: &Value, reason: &str) -> Option<String> {
@@ -94,16 +99,22 @@ fn nodes(doc: &Value) -> impl Iterator<Item = (String, Value)> {
     out.into_iter()
 }
 
-/// (required, properties) of every object schema of the OpenAPI document, plus the `kind` tag.
+/// (required, properties) of every object schema of the request bodies, plus the `kind` tag.
 fn object_schemas() -> &'static Vec<(Vec<String>, Vec<String>)> {
     static SCHEMAS: OnceLock<Vec<(Vec<String>, Vec<String>)>> = OnceLock::new();
     SCHEMAS.get_or_init(|| {
-        let api: Value = serde_json::from_str(&super::openapi::document_json()).unwrap_or(Value::Null);
+        // the request bodies read through `extract::parse_json`, with every schema they reference (utoipa collects
+        // them recursively): the same schemas the OpenAPI document lists, without depending on the document (which
+        // is assembled from the routes that use this)
+        let mut schemas = vec![JobDocument::schema(), ModalRequestDoc::schema(), SafeDepthRequestDoc::schema()];
+        let mut named = Vec::new();
+        JobDocument::schemas(&mut named);
+        ModalRequestDoc::schemas(&mut named);
+        SafeDepthRequestDoc::schemas(&mut named);
+        schemas.extend(named.into_iter().map(|(_, s)| s));
         let mut out = Vec::new();
-        if let Some(schemas) = api.pointer("/components/schemas").and_then(Value::as_object) {
-            for s in schemas.values() {
-                collect(s, &mut out);
-            }
+        for s in schemas {
+            collect(&serde_json::to_value(s).unwrap_or(Value::Null), &mut out);
         }
         out
     })

@@ -7,8 +7,18 @@
 //! change is bisected (exact evaluations) so that grazing contacts shorter than Δs are not missed.
 
 use super::excitation::Excitation;
-use super::sim::BallState;
 use super::{ImpactSystem, ModalDof};
+
+/// State of one ball: centre position in the cross-section [m] (absolute, the undeformed bar axis at origin),
+/// velocity [m/s] and spin about the bar axis [rad/s].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BallState {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub vx_m_s: f64,
+    pub vy_m_s: f64,
+    pub spin_rad_s: f64,
+}
 
 /// One bending mode's fixed coefficients; both planes (X, Y) share them.
 #[derive(Debug, Clone, Copy)]

@@ -11,21 +11,11 @@
 //! Output sampling is uniform in time (Eq. 51 is an RMS over equidistant samples) from the exact or interpolated
 //! state; the measured window starts at `t_measure_from_s`.
 
+pub use super::free::BallState;
 use super::free::{FreeBar, ballistic, cavity, gap, hermite_bound, hermite_max, illinois};
 use super::rk::{Controller, Dopri5, hermite};
 use super::{Excitation, ImpactError, ImpactSystem};
 use crate::physics::{Cancel, Progress};
-
-/// State of one ball: centre position in the cross-section [m] (absolute, the undeformed bar axis at origin),
-/// velocity [m/s] and spin about the bar axis [rad/s].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct BallState {
-    pub x_m: f64,
-    pub y_m: f64,
-    pub vx_m_s: f64,
-    pub vy_m_s: f64,
-    pub spin_rad_s: f64,
-}
 
 /// Full initial state: modal coordinates q, q̇ (index 2·mode + plane, plane 0 = X) and the balls.
 #[derive(Debug, Clone, PartialEq)]

@@ -19,7 +19,29 @@
 //! | `SensorResonance` | mounted-accelerometer resonance, gain 1/|1 − r² + 2iζ_s r| on the response | f_s [Hz] |
 //! | `AntiAliasFilter` | a Butterworth low-pass on the response channel only | f_c [Hz] |
 
-use super::problem::{CavityGeometry, Scale};
+/// How a bounded parameter is searched: on a linear or a logarithmic axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    Linear,
+    Log,
+}
+
+/// Fixed geometry of the hollow-bar candidate (the impact-damper cavity of the thesis by default).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CavityGeometry {
+    /// Distance from the tip to the cavity's near end [m]; default 0.025 (thesis Eq. 50).
+    pub start_from_tip_m: f64,
+    /// Cavity length [m], cut at 2 mm before the back end of short bars; default 0.18.
+    pub length_m: f64,
+    /// Spacing of the lumped ball masses [m]; default 0.00833 (ball Ø8 mm + clearance).
+    pub ball_pitch_m: f64,
+}
+
+impl Default for CavityGeometry {
+    fn default() -> Self {
+        Self { start_from_tip_m: 0.025, length_m: 0.18, ball_pitch_m: 0.00833 }
+    }
+}
 
 /// One hypothesis of left-out physics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

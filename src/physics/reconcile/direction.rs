@@ -21,8 +21,8 @@
 
 use super::ReconcileError;
 use super::candidates::Candidate;
+use super::context::{Context, Fitted};
 use super::features::FeatureKind;
-use super::run::{Context, Fitted};
 
 const SIGNIFICANT: f64 = 3.0;
 const NO_EFFECT_SIGMA: f64 = 0.5;

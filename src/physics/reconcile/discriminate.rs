@@ -13,10 +13,10 @@
 //! * **another hit level** (3× and ⅓ of the strongest hit): only amplitude-dependent damping changes with it.
 
 use super::ReconcileError;
+use super::context::{Context, Fitted};
 use super::features::{FeatureSet, RecordFeatures};
 use super::forward::{Evaluator, PredictedModes};
 use super::report::ModelScore;
-use super::run::{Context, Fitted};
 
 /// A proposal and the separation it would give.
 struct Proposal {

@@ -5,10 +5,10 @@
 //! "Significant" means |residual| > 3 (three standard uncertainties of the measurement, floors included).
 
 use super::ReconcileError;
+use super::context::Fitted;
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
 use super::forward::{Evaluator, PredictedModes};
 use super::problem::ReconcileProblem;
-use super::run::Fitted;
 
 const SIGNIFICANT: f64 = 3.0;
 

@@ -22,6 +22,7 @@
 //! random number comes from a seeded generator.
 
 pub mod candidates;
+pub mod context;
 pub mod coupling;
 pub mod direction;
 pub mod discriminate;

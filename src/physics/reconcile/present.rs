@@ -2,12 +2,12 @@
 //! mode, the residual map, record summaries, and the data behind the SVG plots ([`super::plots`]).
 
 use super::ReconcileError;
+use super::context::Fitted;
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
 use super::forward::{Evaluator, PredictedModes};
 use super::plots::{self, DampingPoint, FrequencyPoint, FrfOverlay};
 use super::problem::ReconcileProblem;
 use super::report::{ModeComparison, Plot, ReconcileReport, RecordSummary, ResidualCell};
-use super::run::Fitted;
 
 fn prediction_of(eval: &Evaluator, f: &Fitted) -> Result<Vec<PredictedModes>, ReconcileError> {
     eval.predict(&f.fit.theta)?

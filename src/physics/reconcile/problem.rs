@@ -6,16 +6,11 @@
 //! with the job document's dotted path (`records[2].measured.modes[0].frequency_std_hz`, `uncertain[1].min`, …).
 
 use super::ReconcileError;
+// the search scale and the cavity geometry belong to the candidate library (which the problem lists)
 use super::candidates::Candidate;
+pub use super::candidates::{CavityGeometry, Scale};
 use crate::physics::beam::{BoringBar, ClampSpec};
 use crate::physics::signal::{AnalysisOptions, Recording};
-
-/// How a bounded parameter is searched: on a linear or a logarithmic axis.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Scale {
-    Linear,
-    Log,
-}
 
 /// A baseline parameter the user declares uncertain (the closed list the job document accepts).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -205,23 +200,6 @@ pub struct AcceptanceRule {
 impl Default for AcceptanceRule {
     fn default() -> Self {
         Self { min_delta_bic: 10.0, min_heldout_gain: 3.0, noise_sigmas: 3.0 }
-    }
-}
-
-/// Fixed geometry of the hollow-bar candidate (the impact-damper cavity of the thesis by default).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CavityGeometry {
-    /// Distance from the tip to the cavity's near end [m]; default 0.025 (thesis Eq. 50).
-    pub start_from_tip_m: f64,
-    /// Cavity length [m], cut at 2 mm before the back end of short bars; default 0.18.
-    pub length_m: f64,
-    /// Spacing of the lumped ball masses [m]; default 0.00833 (ball Ø8 mm + clearance).
-    pub ball_pitch_m: f64,
-}
-
-impl Default for CavityGeometry {
-    fn default() -> Self {
-        Self { start_from_tip_m: 0.025, length_m: 0.18, ball_pitch_m: 0.00833 }
     }
 }
 

@@ -19,10 +19,10 @@
 //! damping ratios (the same for every model of one reconciliation, so they cancel in every ΔBIC).
 
 use super::candidates::{Candidate, CandidateContext};
+use super::context::Fitted;
 use super::direction::{Direction, DirectionCheck};
 use super::problem::{AcceptanceRule, ReconcileProblem};
 use super::report::{ModelScore, ParameterEstimate};
-use super::run::Fitted;
 
 /// Score a fitted model against a reference score (`None`: this is the baseline) and the baseline.
 pub fn score(

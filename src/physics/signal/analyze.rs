@@ -18,15 +18,16 @@
 //! * **Cutting**: RMS / spectrum / dominant frequency / stable verdict.
 
 use super::analysis_types::{
-    AnalysisKind, AnalysisOptions, CuttingSummary, DampingByMethod, Estimate, ModeResult, PlotData, RecordingAnalysis,
+    AnalysisKind, AnalysisOptions, CuttingSummary, DampingByMethod, Estimate, ModeResult, RecordingAnalysis,
 };
 use super::cutting::analyze_cutting;
-use super::damping::{DampingEstimate, HalfPower, half_power_damping};
+use super::damping::{DampingEstimate, half_power_damping};
 use super::decay_modes::{DecayModeOutcome, analyze_decay};
 use super::error::SignalError;
 use super::impact::{frf_mode, impact};
-use super::preprocess::{Detrend, detect_clipping, detrend, response_onset};
-use super::spectrum::{PeakCriteria, amplitude_spectrum, decimation_indices, find_peaks};
+use super::outputs::{clipping_warning, plot_from, resolution_warning};
+use super::preprocess::{Detrend, detrend, response_onset};
+use super::spectrum::{PeakCriteria, amplitude_spectrum, find_peaks};
 use super::types::{Channel, Frf, Quantity, Recording, RecordingData, TimeSeries, Warning, WarningCode};
 /// Analyses one recording.
 pub fn analyze_recording(recording: &Recording, options: &AnalysisOptions) -> Result<RecordingAnalysis, SignalError> {
@@ -91,28 +92,6 @@ fn check_not_constant(ch: &Channel) -> Result<(), SignalError> {
     Ok(())
 }
 
-pub(crate) fn clipping_warning(x: &[f64], ch: &Channel, ts: &TimeSeries, min_run: usize) -> Option<(Warning, usize)> {
-    detect_clipping(x, min_run).map(|c| {
-        (
-            Warning::new(
-                WarningCode::Clipping,
-                format!(
-                    "{} samples in {} flat runs at the extremes ({:.4} / {:.4}) between {:.3} s and {:.3} s: sensor or ADC saturated",
-                    c.clipped_samples,
-                    c.runs,
-                    c.min_value,
-                    c.max_value,
-                    ts.time_s(c.first_index),
-                    ts.time_s(c.last_index)
-                ),
-            )
-            .with_channel(&ch.name)
-            .with_value(c.clipped_samples as f64),
-            c.last_index,
-        )
-    })
-}
-
 pub(crate) fn search_range(options: &AnalysisOptions, resolution_hz: f64, fs: f64) -> (f64, f64) {
     options.frequency_range_hz.unwrap_or((5.0 * resolution_hz, 0.4 * fs))
 }
@@ -138,20 +117,6 @@ pub(crate) fn fewer_modes_warning(out: &mut RecordingAnalysis, found: usize, wan
             .with_value(found as f64),
         );
     }
-}
-
-pub(crate) fn plot_from(freq: &[f64], mag: &[f64], unit: &str, max_points: usize) -> (PlotData, Vec<usize>) {
-    let idx = decimation_indices(mag, max_points);
-    (
-        PlotData {
-            frequency_hz: idx.iter().map(|&i| freq[i]).collect(),
-            magnitude: idx.iter().map(|&i| mag[i]).collect(),
-            magnitude_unit: unit.to_string(),
-            phase_rad: None,
-            coherence: None,
-        },
-        idx,
-    )
 }
 
 /// Combines the time-domain outcome into a mode result.
@@ -293,15 +258,6 @@ pub(crate) fn stationary_warning(channel: &str, f: f64) -> Warning {
     )
     .with_channel(channel)
     .with_value(f)
-}
-
-pub(crate) fn resolution_warning(channel: &str, hp: &HalfPower) -> Warning {
-    Warning::new(
-        WarningCode::ResolutionLimitedHalfPower,
-        format!("mode at {:.3} Hz: {}", hp.peak_frequency_hz, hp.damping.notes.join("; ")),
-    )
-    .with_channel(channel)
-    .with_value(hp.width_bins)
 }
 
 fn cutting(

@@ -27,13 +27,13 @@ use super::analysis_types::{
     AnalysisOptions, DampingByMethod, DetectionSummary, Estimate, ExponentialWindow, Harmonic, HitConsistency,
     ModeIdentification, ModeResult, RecordingAnalysis, RejectedLine,
 };
-use super::analyze::{clipping_warning, plot_from, resolution_warning};
 use super::chain::MeasurementChain;
 use super::damping::{DampingEstimate, half_power_damping};
 use super::decay_modes::analyze_decay;
 use super::error::SignalError;
 use super::modal_id::{FrfData, HitSpectrum, IdentifyOptions, PoleGuess, fit_group, identify, poles_receptance};
 use super::noise::noise_floor;
+use super::outputs::{clipping_warning, plot_from, resolution_warning};
 use super::preprocess::{
     Pulse, check_pretrigger, detect_double_hit, exponential_tau_for_end_value, exponential_window,
     exponential_window_added_damping, find_pulses, force_window,

@@ -19,6 +19,7 @@ pub mod integrate;
 pub mod modal_fit;
 pub mod modal_id;
 pub mod noise;
+pub mod outputs;
 pub mod preprocess;
 pub mod resample;
 pub mod spectrum;

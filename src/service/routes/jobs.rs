@@ -13,8 +13,8 @@ use crate::service::dto::api::{
 };
 use crate::service::dto::{JobDocument, JobResultDoc, pointer_of};
 use crate::service::extract::{JobId, JsonBody, ListParams};
-use crate::service::openapi::problems;
 use crate::service::problem::ApiError;
+use crate::service::responses::problems;
 use crate::service::state::AppState;
 use crate::service::store::{JobRow, ListQuery, NewJob, Submitted};
 
@@ -125,7 +125,7 @@ pub async fn submit_document(s: &AppState, doc: &JobDocument) -> Result<Submitte
     let spec = if refs.is_empty() {
         JobSpec::try_from(doc)?
     } else {
-        let files = crate::service::routes::uploads::prefetch(s.store.as_ref(), &refs).await?;
+        let files = crate::service::uploaded::prefetch(s.store.as_ref(), &refs).await?;
         // parsing and validating recordings (up to the upload limit each) is CPU work: off the async threads
         let doc = doc.clone();
         tokio::task::spawn_blocking(move || crate::service::dto::to_spec(&doc, &files))

@@ -18,8 +18,8 @@ use crate::service::dto::api::ModalRequestDoc;
 use crate::service::dto::{JobDocument, JobResultDoc, job_error_pointer};
 use crate::service::extract::JsonBody;
 use crate::service::finite::first_non_finite;
-use crate::service::openapi::problems;
 use crate::service::problem::ApiError;
+use crate::service::responses::problems;
 use crate::service::routes::jobs::check_budget;
 use crate::service::state::AppState;
 

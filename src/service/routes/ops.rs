@@ -6,7 +6,7 @@ use axum::response::{IntoResponse, Response};
 
 use crate::service::dto::api::{HealthDoc, ReadyDoc};
 use crate::service::metrics::set_queue_gauges;
-use crate::service::openapi::problems;
+use crate::service::responses::problems;
 use crate::service::state::AppState;
 
 problems!(MetricsProblems: 500, 503);
