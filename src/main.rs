@@ -1,5 +1,10 @@
 //! The `boresim` command line: run a job document locally (`run`), serve the HTTP API (`serve`), work on a shared
 //! PostgreSQL queue (`worker`), or print the OpenAPI document (`openapi`).
+//!
+//! Documents go through the service's own path: the same JSON parser (shape errors as JSON pointers), the same
+//! `to_spec` validation and the same finite guard on results. Exit codes: 0 success; 1 the computation or the I/O
+//! failed (or a result held a non-finite number); 2 the input document is invalid (the field is named); 64 the
+//! command line itself is wrong (sysexits' EX_USAGE; clap's own code 2 would be taken for a bad document).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -16,7 +21,13 @@ use boresim::service::dto::{JobDocument, JobResultDoc, job_error_pointer, to_spe
 use boresim::service::server;
 
 #[derive(Parser)]
-#[command(name = "boresim", version, about = "Boring-bar dynamics: modal analysis, impact dampers, chatter stability")]
+#[command(
+    name = "boresim",
+    version,
+    about = "Boring-bar dynamics: modal analysis, impact dampers, chatter stability",
+    after_help = "Exit codes: 0 success; 1 computation or I/O failed; 2 invalid input document (the field is named \
+                  as a JSON pointer); 64 invalid command line."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -83,6 +94,8 @@ enum Command {
 
 /// Exit code for invalid input (the job document), as documented in the README.
 const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code for an invalid command line (sysexits' EX_USAGE), distinct from [`EXIT_BAD_INPUT`].
+const EXIT_USAGE: u8 = 64;
 
 struct Bar(indicatif::ProgressBar);
 impl Progress for Bar {
@@ -92,7 +105,14 @@ impl Progress for Bar {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        // --help and --version are not errors (exit 0); a wrong command line is EX_USAGE, not a bad document
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(EXIT_USAGE) } else { ExitCode::SUCCESS };
+        }
+    };
     match cli.command {
         Command::Run { job, out, quiet } => match run(&job, out.as_ref(), quiet) {
             Ok(code) => code,
@@ -218,12 +238,9 @@ fn write_output(out: Option<&PathBuf>, json: String) -> anyhow::Result<()> {
 fn safe_depth(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Result<ExitCode> {
     use boresim::service::dto::stability::{SafeDepthRequestDoc, SafeDepthResultDoc};
     let text = read_input(path)?;
-    let doc: SafeDepthRequestDoc = match serde_json::from_str(&text) {
+    let doc: SafeDepthRequestDoc = match parse_doc(&text, path, "request") {
         Ok(d) => d,
-        Err(e) => {
-            eprintln!("error: {}: invalid request: {e}", path.display());
-            return Ok(ExitCode::from(EXIT_BAD_INPUT));
-        }
+        Err(code) => return Ok(code),
     };
     let (job, query) = match doc.to_job(None) {
         Ok(j) => j,
@@ -237,8 +254,9 @@ fn safe_depth(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Res
     bar.finish_and_clear();
     match result {
         Ok((sd, (modes, zeta))) => {
-            let json = serde_json::to_string_pretty(&SafeDepthResultDoc::new(&sd, &modes, zeta.map(|z| z.value)))
-                .context("serialising the result")?;
+            let doc = SafeDepthResultDoc::new(&sd, &modes, zeta.map(|z| z.value));
+            finite_or_fail(&doc)?;
+            let json = serde_json::to_string_pretty(&doc).context("serialising the result")?;
             write_output(out, json)?;
             Ok(ExitCode::SUCCESS)
         }
@@ -249,6 +267,39 @@ fn safe_depth(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Res
             }
             Err(e).context("safe depth failed")
         }
+    }
+}
+
+/// Parse a document as the service does ([`boresim::service::extract::parse_json`]): a shape error names its field
+/// as a JSON pointer, broken JSON its line and column; `Err` is the exit code after the message.
+fn parse_doc<T: serde::de::DeserializeOwned + serde::Serialize>(
+    text: &str,
+    path: &std::path::Path,
+    what: &str,
+) -> Result<T, ExitCode> {
+    use boresim::service::problem::ApiError;
+    boresim::service::extract::parse_json::<T>(text.as_bytes()).map_err(|e| {
+        match &e {
+            ApiError::Invalid { errors, .. } if !errors.is_empty() => {
+                for f in errors {
+                    let at = f.pointer.as_deref().or(f.parameter.as_deref()).filter(|a| !a.is_empty());
+                    let at = at.unwrap_or("the whole document");
+                    eprintln!("error: {}: invalid {what}: {} ({at})", path.display(), f.reason);
+                }
+            }
+            other => eprintln!("error: {}: invalid {what}: {other}", path.display()),
+        }
+        ExitCode::from(EXIT_BAD_INPUT)
+    })
+}
+
+/// The service's finite guard on a result: a non-finite number is a failure naming where it is, never written.
+fn finite_or_fail<T: serde::Serialize>(doc: &T) -> anyhow::Result<()> {
+    match boresim::service::finite::first_non_finite(doc) {
+        Some(pointer) => {
+            anyhow::bail!("the solver produced a non-finite value at {pointer} of the result; no result is written")
+        }
+        None => Ok(()),
     }
 }
 
@@ -263,7 +314,9 @@ fn run_text(text: &str, path: &std::path::Path, out: Option<&PathBuf>, quiet: bo
         Ok(o) => o,
         Err(code) => return Ok(code),
     };
-    let json = serde_json::to_string_pretty(&JobResultDoc::from(&output)).context("serialising the result")?;
+    let doc = JobResultDoc::from(&output);
+    finite_or_fail(&doc)?;
+    let json = serde_json::to_string_pretty(&doc).context("serialising the result")?;
     write_output(out, json)?;
     Ok(ExitCode::SUCCESS)
 }
@@ -275,12 +328,9 @@ fn run_doc(
     quiet: bool,
     want_kind: Option<&str>,
 ) -> anyhow::Result<Result<jobs::JobOutput, ExitCode>> {
-    let doc: JobDocument = match serde_json::from_str(text) {
+    let doc: JobDocument = match parse_doc(text, path, "job document") {
         Ok(d) => d,
-        Err(e) => {
-            eprintln!("error: {}: invalid job document: {e}", path.display());
-            return Ok(Err(ExitCode::from(EXIT_BAD_INPUT)));
-        }
+        Err(code) => return Ok(Err(code)),
     };
     let base = path
         .parent()
@@ -326,6 +376,7 @@ fn reconcile(
         Err(code) => return Ok(code),
     };
     let doc = JobResultDoc::from(&output);
+    finite_or_fail(&doc)?;
     let JobResultDoc::Reconcile(r) = &doc else {
         anyhow::bail!("a reconcile job produced another kind of result");
     };

@@ -109,6 +109,25 @@ fn bad_documents_exit_2_naming_the_field() {
     assert_eq!(code, 2);
 }
 
+/// Shape errors inside a `kind`-tagged document name the field as a JSON pointer (the service's parser, not serde's
+/// line/column), and a wrong command line is EX_USAGE (64), not the bad-document code 2.
+#[test]
+fn shape_errors_are_pointers_and_usage_errors_exit_64() {
+    let clamp = r#""clamp": {"length_m": 0.105, "winkler_modulus_n_m2": 4.25e10}"#;
+    let (code, err) = run_doc(&format!(r#"{{"kind":"modal",{GOOD_BAR},{clamp},"modes":"two"}}"#));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("(/modes)"), "{err}");
+    let (code, err) =
+        run_doc(&format!(r#"{{"kind":"modal",{},{clamp},"modes":2}}"#, GOOD_BAR.replace("7860", "\"x\"")));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("(/bar/density_kg_m3)"), "{err}");
+    let out = boresim().args(["run", "--no-such-flag", "x.json"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(64), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = boresim().arg("--help").output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Exit codes"));
+}
+
 /// `boresim analyze MANIFEST.json` on the real steel-cantilever record: the documented modes within 1 %.
 #[test]
 fn analyze_reads_a_manifest_and_finds_the_documented_modes() {

@@ -3,9 +3,9 @@
 //!
 //! Why a hand-written queue instead of apalis: we need per-job progress, cooperative cancel, canonical-hash
 //! de-duplication, split jobs whose parts persist and merge, and resumable maps, all in our own tables. A queue
-//! library would own only the claim and the lease (two SQL statements here) while bringing the pitfalls recorded
-//! in `shared/docs/stack.md`: a `_sqlx_migrations` table shared with ours, worker names that must be unique per
-//! process, queues named after Rust type names.
+//! library would own only the claim and the lease (two SQL statements here) while bringing its own pitfalls (seen
+//! when apalis was evaluated for this project): a `_sqlx_migrations` table shared with ours, worker names that must
+//! be unique per process, queues named after Rust type names.
 //!
 //! The model (both backends; see `migrations/`):
 //! * `jobs`: one row per accepted job — canonical input, its SHA-256, status, progress, lease, result (gzip when
