@@ -14,8 +14,11 @@
 
 pub mod excitation;
 pub mod free;
+mod rhs;
 pub mod rk;
+mod sampler;
 pub mod sim;
+pub mod state;
 
 pub use excitation::{Excitation, ForceSeries, HarmonicForce};
 pub use sim::{BallState, BallStats, EnergyLedger, InitialState, RunSettings, SimOutput, SolverStats, simulate};

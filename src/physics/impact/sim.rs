@@ -10,119 +10,18 @@
 //!
 //! Output sampling is uniform in time (Eq. 51 is an RMS over equidistant samples) from the exact or interpolated
 //! state; the measured window starts at `t_measure_from_s`.
+//!
+//! The run's state and result types live in [`super::state`], the output sampler and the per-ball statistics in
+//! `sampler.rs`, the contact-phase right-hand side in `rhs.rs`; this file is the driver alone.
 
 pub use super::free::BallState;
 use super::free::{FreeBar, ballistic, cavity, gap, hermite_bound, hermite_max, illinois};
+use super::rhs::contact_rhs;
 use super::rk::{Controller, Dopri5, hermite};
+use super::sampler::{BallAcc, Sampler};
+pub use super::state::{BallStats, EnergyLedger, InitialState, RunSettings, SimOutput, SolverStats};
 use super::{Excitation, ImpactError, ImpactSystem};
 use crate::physics::{Cancel, Progress};
-
-/// Full initial state: modal coordinates q, q̇ (index 2·mode + plane, plane 0 = X) and the balls.
-#[derive(Debug, Clone, PartialEq)]
-pub struct InitialState {
-    pub q: Vec<f64>,
-    pub qd: Vec<f64>,
-    pub balls: Vec<BallState>,
-    /// The contact law's memory: the approach speed δ̇⁻ [m/s] of each ball's open contact (`None`: not touching).
-    /// Empty, or one entry per ball. A final state carries it, so a run continued from it is the same hybrid
-    /// system as one uninterrupted run; a ball that starts touching without it takes its normal speed (at least
-    /// the floor) as δ̇⁻ — for a ball resting on the wall that is the floor, i.e. a very stiff dashpot.
-    pub contact_approach_speed_m_s: Vec<Option<f64>>,
-}
-
-impl InitialState {
-    /// A state with no open contacts recorded.
-    pub fn new(q: Vec<f64>, qd: Vec<f64>, balls: Vec<BallState>) -> Self {
-        InitialState { q, qd, balls, contact_approach_speed_m_s: Vec::new() }
-    }
-}
-
-/// How long and how finely to run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunSettings {
-    /// End time [s].
-    pub t_end_s: f64,
-    /// Start of the measured (post-transient) window [s].
-    pub t_measure_from_s: f64,
-    /// Output / RMS sampling step [s].
-    pub sample_dt_s: f64,
-    /// Largest number of points in the returned (decimated) time series.
-    pub max_output_points: usize,
-    /// Relative tolerance of the contact-phase integrator.
-    pub rtol: f64,
-    /// Step limit (all phases).
-    pub max_steps: u64,
-    /// Number of equal windows of the measured span whose RMS values are reported (settling check).
-    pub windows: usize,
-}
-
-/// Integrator statistics, reported with every result.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SolverStats {
-    pub steps: u64,
-    pub rejected_steps: u64,
-    pub rhs_evaluations: u64,
-    pub contacts: u64,
-    pub min_step_s: f64,
-    pub free_flight_intervals: u64,
-    /// Onsets located (bracket refinements).
-    pub events_located: u64,
-    /// Near-grazing approaches that stayed unresolved at the finest subdivision (< 1.7e-9·c from the wall).
-    pub grazing_unresolved: u64,
-}
-
-/// Energy ledger over the whole run [J]; it must close: W = D_modal + D_contact + D_friction + ΔE.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct EnergyLedger {
-    pub external_work_j: f64,
-    pub modal_damping_loss_j: f64,
-    pub contact_dissipation_j: f64,
-    pub friction_loss_j: f64,
-    /// Change of bar kinetic + strain energy.
-    pub delta_bar_energy_j: f64,
-    /// Change of ball kinetic (translation + spin) + gravitational potential energy.
-    pub delta_ball_energy_j: f64,
-    /// Change of elastic energy stored in open contacts.
-    pub delta_contact_elastic_j: f64,
-    pub balance_residual_j: f64,
-    /// |residual| / |external work|.
-    pub balance_relative_error: f64,
-}
-
-/// Per-ball statistics (impact counts in the measured window).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct BallStats {
-    pub impacts_measured: u64,
-    pub impacts_total: u64,
-    /// Fraction of the measured window spent in contact.
-    pub contact_fraction: f64,
-    pub mean_impact_speed_m_s: f64,
-    pub max_impact_speed_m_s: f64,
-    /// Onsets whose approach speed was below the floor (raised to it).
-    pub floored_onsets: u64,
-    /// Mean resultant length of the doubled impact angles in [0, 1]: 1 = all impacts along one axis (collinear).
-    pub impact_axis_concentration: f64,
-    /// Direction of that axis [rad] from +X.
-    pub impact_axis_rad: f64,
-}
-
-/// Result of one run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SimOutput {
-    /// RMS of the tip displacement over the measured window [m] (Eq. 51), X and Y.
-    pub rms_tip_m: [f64; 2],
-    /// RMS of X over each of `windows` equal parts of the measured window [m].
-    pub window_rms_x_m: Vec<f64>,
-    /// Decimated time series: t, tip x, tip y.
-    pub t_s: Vec<f64>,
-    pub tip_m: [Vec<f64>; 2],
-    /// Decimated ball centre positions relative to the moving cavity centre [m], per ball.
-    pub ball_rel_m: Vec<Vec<[f64; 2]>>,
-    pub ledger: EnergyLedger,
-    pub balls: Vec<BallStats>,
-    pub solver: SolverStats,
-    pub final_state: InitialState,
-}
 
 const LOBATTO: [(f64, f64); 4] =
     [(0.0, 1.0 / 12.0), (0.276_393_202_250_021, 5.0 / 12.0), (0.723_606_797_749_979, 5.0 / 12.0), (1.0, 1.0 / 12.0)];
@@ -131,65 +30,6 @@ const LOBATTO: [(f64, f64); 4] =
 #[derive(Debug, Clone, Copy)]
 struct Contact {
     approach_speed: f64,
-}
-
-#[derive(Debug, Default, Clone, Copy)]
-struct BallAcc {
-    impacts_measured: u64,
-    impacts_total: u64,
-    contact_time_measured: f64,
-    speed_sum: f64,
-    speed_max: f64,
-    floored: u64,
-    c2: f64,
-    s2: f64,
-    onset_t: f64,
-}
-
-struct Sampler {
-    dt: f64,
-    next_k: u64,
-    t_measure: f64,
-    t_end: f64,
-    sumsq: [f64; 2],
-    n: u64,
-    win_sumsq: Vec<f64>,
-    win_n: Vec<u64>,
-    decim: u64,
-    t: Vec<f64>,
-    tip: [Vec<f64>; 2],
-    rel: Vec<Vec<[f64; 2]>>,
-}
-
-impl Sampler {
-    fn next_time(&self) -> f64 {
-        self.next_k as f64 * self.dt
-    }
-    /// Whether the next sample goes into the decimated output (then the ball positions are needed).
-    fn keeps_next(&self) -> bool {
-        self.next_k.is_multiple_of(self.decim)
-    }
-    fn record(&mut self, t: f64, tip: [f64; 2], rel: impl Fn(usize) -> [f64; 2]) {
-        if t >= self.t_measure {
-            self.sumsq[0] += tip[0] * tip[0];
-            self.sumsq[1] += tip[1] * tip[1];
-            self.n += 1;
-            let nw = self.win_sumsq.len();
-            let w = (((t - self.t_measure) / (self.t_end - self.t_measure)) * nw as f64) as usize;
-            let w = w.min(nw - 1);
-            self.win_sumsq[w] += tip[0] * tip[0];
-            self.win_n[w] += 1;
-        }
-        if self.next_k.is_multiple_of(self.decim) {
-            self.t.push(t);
-            self.tip[0].push(tip[0]);
-            self.tip[1].push(tip[1]);
-            for (j, r) in self.rel.iter_mut().enumerate() {
-                r.push(rel(j));
-            }
-        }
-        self.next_k += 1;
-    }
 }
 
 struct Sim<'a> {
@@ -238,18 +78,7 @@ pub fn simulate(
         return Err(ImpactError::invalid("initial_state", "dimensions do not match the system".into()));
     }
     let s = settings;
-    if !(s.t_end_s.is_finite() && s.t_end_s > 0.0) {
-        return Err(ImpactError::invalid("duration", format!("must be > 0, got {} s", s.t_end_s)));
-    }
-    if !(s.t_measure_from_s >= 0.0 && s.t_measure_from_s < s.t_end_s) {
-        return Err(ImpactError::invalid("transient", "the measured window must be inside the run".into()));
-    }
-    if !(s.sample_dt_s > 0.0 && s.sample_dt_s < s.t_end_s - s.t_measure_from_s) {
-        return Err(ImpactError::invalid("sample_dt_s", "must be > 0 and shorter than the measured window".into()));
-    }
-    if !(s.rtol > 1e-13 && s.rtol < 1e-2) {
-        return Err(ImpactError::invalid("relative_tolerance", format!("must be in (1e-13, 1e-2), got {}", s.rtol)));
-    }
+    s.validate()?;
     let c = sys.free_travel_m;
     // A ball may start touching the wall (a continued run ends with balls in contact, pressed in by up to a few
     // per cent of the free travel at small gaps and high forces: 1.6 % measured), but not as deep as a second
@@ -272,8 +101,6 @@ pub fn simulate(
     let ds = 2.0 * std::f64::consts::PI / w_max / 16.0;
     let w_f = exc.harmonics.first().map_or(sys.modes[0].omega_rad_s, |h| h.omega_rad_s);
     let phi_max = sys.modes.iter().map(|m| m.phi_tip.abs()).fold(0.0, f64::max);
-    let n_samples = (s.t_end_s / s.sample_dt_s) as u64 + 1;
-    let decim = n_samples.div_ceil(s.max_output_points.max(1) as u64).max(1);
     let nb = sys.balls.len();
     let mut sim = Sim {
         sys,
@@ -291,20 +118,7 @@ pub fn simulate(
         margin: 2.0 * c * c * 1e-5,
         stats: SolverStats { min_step_s: f64::INFINITY, ..SolverStats::default() },
         ball_acc: vec![BallAcc::default(); nb],
-        sampler: Sampler {
-            dt: s.sample_dt_s,
-            next_k: 0,
-            t_measure: s.t_measure_from_s,
-            t_end: s.t_end_s,
-            sumsq: [0.0; 2],
-            n: 0,
-            win_sumsq: vec![0.0; s.windows.max(1)],
-            win_n: vec![0; s.windows.max(1)],
-            decim,
-            t: Vec::new(),
-            tip: [Vec::new(), Vec::new()],
-            rel: vec![Vec::new(); nb],
-        },
+        sampler: Sampler::new(s, nb),
         h_contact: 0.0,
         stepper: Dopri5::default(),
         atol_q: s.rtol * c / phi_max.max(1e-12),
@@ -847,36 +661,12 @@ impl Sim<'_> {
             balance_residual_j: residual,
             balance_relative_error: if w.abs() > 0.0 { residual.abs() / w.abs() } else { residual.abs() },
         };
-        let sm = &self.sampler;
-        if sm.n == 0 {
+        let Some(rms) = self.sampler.rms() else {
             return Err(ImpactError::invalid("sample_dt_s", "no samples fell in the measured window".into()));
-        }
-        let rms = [(sm.sumsq[0] / sm.n as f64).sqrt(), (sm.sumsq[1] / sm.n as f64).sqrt()];
-        let window_rms: Vec<f64> = sm
-            .win_sumsq
-            .iter()
-            .zip(&sm.win_n)
-            .map(|(s, n)| if *n > 0 { (s / *n as f64).sqrt() } else { 0.0 })
-            .collect();
+        };
+        let window_rms = self.sampler.window_rms();
         let t_meas = self.set.t_end_s - self.set.t_measure_from_s;
-        let balls = self
-            .ball_acc
-            .iter()
-            .map(|a| {
-                let n = a.impacts_measured.max(1) as f64;
-                let (c2, s2) = (a.c2 / n, a.s2 / n);
-                BallStats {
-                    impacts_measured: a.impacts_measured,
-                    impacts_total: a.impacts_total,
-                    contact_fraction: a.contact_time_measured / t_meas,
-                    mean_impact_speed_m_s: a.speed_sum / n,
-                    max_impact_speed_m_s: a.speed_max,
-                    floored_onsets: a.floored,
-                    impact_axis_concentration: if a.impacts_measured > 0 { (c2 * c2 + s2 * s2).sqrt() } else { 0.0 },
-                    impact_axis_rad: 0.5 * s2.atan2(c2),
-                }
-            })
-            .collect();
+        let balls = self.ball_acc.iter().map(|a| a.stats(t_meas)).collect();
         self.stats.rhs_evaluations = self.stepper.evaluations;
         if !self.stats.min_step_s.is_finite() {
             self.stats.min_step_s = 0.0;
@@ -901,88 +691,4 @@ impl Sim<'_> {
             },
         })
     }
-}
-
-/// tanh to within 4e-16 absolute (all the friction force needs), at a third of libm's cost: libm's `tanh` goes
-/// through `expm1` for full relative accuracy near zero and took a third of the whole solver's time (perf, small-gap
-/// map cell). Beyond |x| = 19.1, tanh(x) rounds to ±1.
-#[inline]
-pub(crate) fn tanh_fast(x: f64) -> f64 {
-    if x.abs() >= 19.1 {
-        return x.signum();
-    }
-    let e = (2.0 * x).exp();
-    (e - 1.0) / (e + 1.0)
-}
-
-/// Right-hand side of the contact phase: y = [q, q̇, (x, y, ẋ, ẏ, ω) per touching ball, W, D_modal, D_contact, D_fric].
-fn contact_rhs(
-    sys: &ImpactSystem,
-    exc: &Excitation,
-    active: &[usize],
-    v_app: &[f64],
-    t: f64,
-    y: &[f64],
-    dy: &mut [f64],
-) {
-    let nq = sys.n_q();
-    let (q, qd) = (&y[..nq], &y[nq..2 * nq]);
-    let f_tip = exc.force(t);
-    // bar equations first (external force, damping, stiffness); ball reactions are subtracted below
-    let mut p_ext = 0.0;
-    let mut p_damp = 0.0;
-    for (i, m) in sys.modes.iter().enumerate() {
-        let w2 = m.omega_rad_s * m.omega_rad_s;
-        let cd = 2.0 * m.damping_ratio * m.omega_rad_s;
-        for (d, f) in f_tip.iter().enumerate() {
-            let k = 2 * i + d;
-            dy[k] = qd[k];
-            dy[nq + k] = m.phi_tip * f - cd * qd[k] - w2 * q[k];
-            p_ext += f * m.phi_tip * qd[k];
-            p_damp += cd * qd[k] * qd[k];
-        }
-    }
-    let (mut p_contact, mut p_fric) = (0.0, 0.0);
-    let c = sys.free_travel_m;
-    let mu = sys.friction.coefficient;
-    let v_reg = sys.friction.regularisation_speed_m_s;
-    for (s, &j) in active.iter().enumerate() {
-        let ball = &sys.balls[j];
-        let o = 2 * nq + 5 * s;
-        let (bx, by, bvx, bvy, w) = (y[o], y[o + 1], y[o + 2], y[o + 3], y[o + 4]);
-        let (cv, cvd) = cavity(&ball.phi, q, qd);
-        let (rx, ry) = (bx - cv[0], by - cv[1]);
-        let rho = (rx * rx + ry * ry).sqrt();
-        let (mut fx, mut fy, mut torque) = (0.0, 0.0, 0.0);
-        if rho > c {
-            let (nx, ny) = (rx / rho, ry / rho);
-            let (tx, ty) = (-ny, nx);
-            let (rvx, rvy) = (bvx - cvd[0], bvy - cvd[1]);
-            let delta = rho - c;
-            let delta_dot = rvx * nx + rvy * ny;
-            let vt = rvx * tx + rvy * ty + w * ball.radius_m;
-            let (fn_, fel) = sys.law.force(sys.hertz_constant, delta, delta_dot, v_app[s]);
-            let ft = if mu > 0.0 { -mu * fn_ * tanh_fast(vt / v_reg) } else { 0.0 };
-            fx = -fn_ * nx + ft * tx;
-            fy = -fn_ * ny + ft * ty;
-            torque = ball.radius_m * ft;
-            p_contact += (fn_ - fel) * delta_dot;
-            p_fric -= ft * vt;
-            // reaction on the bar through Φ_i(z_j)
-            for (i, p) in ball.phi.iter().enumerate() {
-                dy[nq + 2 * i] -= p * fx;
-                dy[nq + 2 * i + 1] -= p * fy;
-            }
-        }
-        dy[o] = bvx;
-        dy[o + 1] = bvy;
-        dy[o + 2] = fx / ball.mass_kg + sys.gravity_m_s2[0];
-        dy[o + 3] = fy / ball.mass_kg + sys.gravity_m_s2[1];
-        dy[o + 4] = torque / ball.inertia_kg_m2;
-    }
-    let n = y.len();
-    dy[n - 4] = p_ext;
-    dy[n - 3] = p_damp;
-    dy[n - 2] = p_contact;
-    dy[n - 1] = p_fric;
 }

@@ -255,10 +255,10 @@ fn fast_tanh_matches_libm_within_its_stated_error() {
     let mut worst: f64 = 0.0;
     for k in -40_000..=40_000 {
         let x = k as f64 * 5e-4 + 1e-7;
-        worst = worst.max((super::sim::tanh_fast(x) - x.tanh()).abs());
+        worst = worst.max((super::rhs::tanh_fast(x) - x.tanh()).abs());
     }
     assert!(worst < 4e-16, "worst absolute error {worst:e}");
-    assert_eq!(super::sim::tanh_fast(25.0), 1.0);
-    assert_eq!(super::sim::tanh_fast(-25.0), -1.0);
-    assert_eq!(super::sim::tanh_fast(0.0), 0.0);
+    assert_eq!(super::rhs::tanh_fast(25.0), 1.0);
+    assert_eq!(super::rhs::tanh_fast(-25.0), -1.0);
+    assert_eq!(super::rhs::tanh_fast(0.0), 0.0);
 }

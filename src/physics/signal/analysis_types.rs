@@ -135,7 +135,7 @@ pub struct DampingByMethod {
     pub half_power: Option<DampingEstimate>,
     pub hilbert_envelope: Option<DampingEstimate>,
     pub parametric: Option<DampingEstimate>,
-    /// Rational-fraction fit of H1 (impact records; corrected for the exponential window), see `modal_id.rs`.
+    /// Rational-fraction fit of H1 (impact records; corrected for the exponential window), see `rational_fit.rs`.
     pub modal_fit: Option<DampingEstimate>,
 }
 

@@ -21,6 +21,7 @@ pub mod modal_id;
 pub mod noise;
 pub mod outputs;
 pub mod preprocess;
+pub mod rational_fit;
 pub mod resample;
 pub mod spectrum;
 pub mod stats;
