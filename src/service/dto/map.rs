@@ -5,7 +5,8 @@ use utoipa::ToSchema;
 
 use super::DtoError;
 use super::bar::{BarDoc, ClampDoc, ModelDoc};
-use super::forced::{DamperDoc, ExcitationDoc, SimulationDoc, StatsDoc};
+use super::forced::{DamperDoc, ExcitationDoc, SimulationDoc};
+use super::forced_result::StatsDoc;
 use crate::jobs::map::{MapAxis, MapCell, MapParameter, ParametricMapJob, ParametricMapOutput, PeakSearch};
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema, PartialEq, Eq)]

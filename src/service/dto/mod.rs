@@ -7,10 +7,12 @@
 pub mod api;
 pub mod bar;
 pub mod forced;
+pub mod forced_result;
 pub mod map;
 pub mod modal;
 pub mod problem;
 pub mod reconcile;
+pub mod reconcile_result;
 pub mod recordings;
 pub mod stability;
 
@@ -124,12 +126,12 @@ impl TryFrom<&JobDocument> for JobSpec {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum JobResultDoc {
     Modal(modal::ModalResultDoc),
-    ForcedResponse(Box<forced::ForcedResponseResultDoc>),
-    FrfSweep(forced::FrfSweepResultDoc),
+    ForcedResponse(Box<forced_result::ForcedResponseResultDoc>),
+    FrfSweep(forced_result::FrfSweepResultDoc),
     ParametricMap(map::ParametricMapResultDoc),
     Stability(stability::StabilityResultDoc),
     RecordingAnalysis(recordings::RecordingAnalysisResultDoc),
-    Reconcile(Box<reconcile::ReconcileResultDoc>),
+    Reconcile(Box<reconcile_result::ReconcileResultDoc>),
 }
 
 impl From<&JobOutput> for JobResultDoc {
@@ -151,7 +153,7 @@ impl From<&JobOutput> for JobResultDoc {
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum PartResultDoc {
-    FrfSweep(forced::SweepPartDoc),
+    FrfSweep(forced_result::SweepPartDoc),
     MapCell(map::MapCellDoc),
 }
 
