@@ -63,6 +63,10 @@ fn blind_corpus_names_the_effects_and_keeps_controls_clean() {
         println!("blind corpus not frozen yet: nothing generated");
         return;
     };
+    // BORESIM_BLIND_SEED=<hex>: rerun a *seen* corpus for development (the first: bae7ea243eb5cd88); no floors checked
+    let rerun =
+        std::env::var("BORESIM_BLIND_SEED").ok().and_then(|s| u64::from_str_radix(s.trim_start_matches("0x"), 16).ok());
+    let master = rerun.unwrap_or(master);
     let mut plan = blind::corpus_plan(master);
     // `cargo test` (CI) runs the controls and the first set of every effect; BORESIM_CORPUS=full runs all sets
     // (the run reported in the README is the full one).
@@ -72,6 +76,14 @@ fn blind_corpus_names_the_effects_and_keeps_controls_clean() {
         plan.retain(|(_, k)| match k {
             blind::SetKind::Effect(e) => seen.insert(*e),
             _ => true,
+        });
+    }
+    // BORESIM_CORPUS_ONLY=<effect or control>: only those sets (development on a seen corpus; no floors checked)
+    let only = std::env::var("BORESIM_CORPUS_ONLY").ok();
+    if let Some(o) = &only {
+        plan.retain(|(_, k)| match k {
+            blind::SetKind::Effect(e) => *e == o.as_str(),
+            _ => o == "control",
         });
     }
     let t = Instant::now();
@@ -90,6 +102,9 @@ fn blind_corpus_names_the_effects_and_keeps_controls_clean() {
     // its freeze (39ba53bf; full corpus, README and tests/data/blind-run/freeze-39ba53bf.txt) came out at 14/30 =
     // 46.7 % named, 3/30 wrong alone, 6/6 controls clean; on the CI part 4/10 named, 1 wrong alone, 6/6 clean. These
     // floors guard that measured level against regressions; they are not the target, which is not met.
+    if only.is_some() || rerun.is_some() {
+        return;
+    }
     if full {
         assert!(outcomes.len() >= 30 && controls >= 6, "{} sets with {controls} controls", outcomes.len());
     }

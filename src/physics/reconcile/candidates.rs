@@ -15,7 +15,7 @@
 //! | `ClampMouthSpring` | rotational spring at the clamp mouth (Winkler: added; rigid clamp: replaces the rigid rotation) | k_r [N·m/rad] |
 //! | `MachineBaseMode` | the clamp carried by a base mass on a spring (turret/machine mode), coupled substructure | f_b [Hz], m_b [kg], ζ_b |
 //! | `AmplitudeDependentDamping` | friction: ζ_k = ζ_k0 + γ·X_k, X_k the mode's displacement amplitude at the sensor | γ [1/m] |
-//! | `HollowWithBalls` | the bar is bored (cavity geometry in the options) and carries lumped ball masses | d_i [m], fill [-] |
+//! | `HollowWithBalls` | the bar is bored (cavity geometry in the options; a second form fits the bore's length) and carries lumped ball masses | d_i [m], (ℓ [m],) fill [-] |
 //! | `SensorResonance` | mounted-accelerometer resonance, gain 1/|1 − r² + 2iζ_s r| on the response | f_s [Hz] |
 //! | `AntiAliasFilter` | a Butterworth low-pass on the response channel only | f_c [Hz] |
 
@@ -103,6 +103,8 @@ pub struct CandidateContext {
     pub max_window_displacement_m: f64,
     /// Frequencies of the baseline's worst-fitting measured modes (seeds for the base-mode search).
     pub suspicious_hz: Vec<f64>,
+    /// Length of the declared cavity geometry (the options') [m]: the bored-bar candidate's second form frees it.
+    pub cavity_length_m: f64,
 }
 
 /// The form of amplitude-dependent damping, as an addition to a mode's viscous ζ₀ at displacement amplitude X (at the
@@ -452,6 +454,25 @@ impl Candidate {
     /// micro-slip (ζ₀ + γX) and as dry Coulomb friction (ζ₀ + c/X); one form for the others.
     pub fn forms(&self, c: &CandidateContext) -> Result<Vec<Vec<ParamDef>>, String> {
         let first = self.parameters(c)?;
+        if *self == Candidate::HollowWithBalls {
+            // the bore's length is often not known either (a coolant hole enlarged over part of the bar): a second
+            // form fits it, between a fifth and 1.5× the declared cavity's, from the same start
+            let l = c.cavity_length_m;
+            let mut free = first.clone();
+            free.insert(
+                1,
+                ParamDef {
+                    name: "bore_length_m",
+                    unit: "m",
+                    min: 0.2 * l,
+                    max: 1.5 * l,
+                    scale: Scale::Linear,
+                    starts: lin_starts(0.2 * l, 1.5 * l, &[0.3, 0.7]),
+                    null: l,
+                },
+            );
+            return Ok(vec![first, free]);
+        }
         if *self != Candidate::AmplitudeDependentDamping {
             return Ok(vec![first]);
         }
@@ -488,6 +509,9 @@ impl Candidate {
                 } else {
                     Friction::Linear { gain_per_m: v(0) }
                 })
+            }
+            Candidate::HollowWithBalls if params.get(1).is_some_and(|p| p.name == "bore_length_m") => {
+                ext.cavity = Some((v(0), v(2), CavityGeometry { length_m: v(1), ..cavity }))
             }
             Candidate::HollowWithBalls => ext.cavity = Some((v(0), v(1), cavity)),
             Candidate::SensorResonance => ext.sensor_resonance_hz = Some(v(0)),
@@ -580,6 +604,12 @@ impl Candidate {
                     )
                 }
             }
+            Candidate::HollowWithBalls if params.get(1).is_some_and(|p| p.name == "bore_length_m") => format!(
+                "the bar is bored to Ø{:.2} mm over {:.0} mm and carries balls filling {:.0} % of the cavity's mass",
+                1e3 * v(0),
+                1e3 * v(1),
+                100.0 * v(2)
+            ),
             Candidate::HollowWithBalls => format!(
                 "the bar is bored to Ø{:.2} mm and carries balls filling {:.0} % of the cavity's mass",
                 1e3 * v(0),

@@ -40,6 +40,10 @@ pub struct MeasuredMode {
     pub peak_receptance_m_n: Option<f64>,
     /// |r| of the fitted modal constant [1/kg] and its relative standard uncertainty (impact records).
     pub modal_constant: Option<(f64, f64)>,
+    /// Phase of the fitted modal constant, folded to (−π/2, π/2] (its sign is not compared) [rad]: 0 for a real
+    /// normal mode once the declared chain is divided out; an undeclared filter or sensor resonance on one channel
+    /// turns it by that channel's phase at the mode (impact records).
+    pub modal_phase_rad: Option<f64>,
     /// The line stays at one frequency across configurations while the bar's modes move
     /// ([`mark_persistent_lines`]): a line of the fixture, sensor or housing, not of the bar. A model may leave it
     /// unmatched at a fixed cost ([`super::forward`]'s unexplained-line entries).
@@ -205,6 +209,7 @@ pub fn measure(record: &RecordInput) -> Result<RecordFeatures, String> {
                     windows: Vec::new(),
                     peak_receptance_m_n: None,
                     modal_constant: None,
+                    modal_phase_rad: None,
                     persistent_line: false,
                 })
                 .collect(),
@@ -262,6 +267,10 @@ pub fn measure(record: &RecordInput) -> Result<RecordFeatures, String> {
                     let r = i.modal_constant_re.hypot(i.modal_constant_im);
                     (r.is_finite() && r > 0.0).then_some((r, i.modal_constant_rel_std.max(0.0)))
                 });
+                let modal_phase_rad = m.identification.and_then(|i| {
+                    let phase = fold_half_turn(i.modal_constant_im.atan2(i.modal_constant_re));
+                    (modal_constant.is_some() && phase.is_finite()).then_some(phase)
+                });
                 let peak = (modal_constant.is_none()
                     && m.amplitude_unit == "m/N"
                     && m.amplitude.is_finite()
@@ -274,6 +283,7 @@ pub fn measure(record: &RecordInput) -> Result<RecordFeatures, String> {
                     windows,
                     peak_receptance_m_n: peak,
                     modal_constant,
+                    modal_phase_rad,
                     persistent_line: false,
                 });
             }
@@ -344,6 +354,19 @@ pub enum FeatureKind {
     PeakAmplitude,
     /// ln |r| of the fitted modal constant (impact records).
     ModalConstant,
+    /// Phase of the fitted modal constant folded to (−π/2, π/2] [rad] (impact records).
+    ModalPhase,
+}
+
+/// An angle folded to (−π/2, π/2] by adding or subtracting half turns (the phase of a quantity whose sign is not
+/// compared).
+pub fn fold_half_turn(phase_rad: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let mut x = phase_rad.rem_euclid(pi);
+    if x > 0.5 * pi {
+        x -= pi;
+    }
+    x
 }
 
 impl FeatureKind {
@@ -397,6 +420,16 @@ impl FeatureSet {
                         measured: c.ln(),
                         sigma: rel.hypot(options.amplitude_floor_rel),
                     });
+                    // the same complex uncertainty bounds the phase: a relative error ε of r turns it by ≤ ε rad
+                    if let Some(phase) = m.modal_phase_rad {
+                        features.push(Feature {
+                            record: r,
+                            mode: i,
+                            kind: FeatureKind::ModalPhase,
+                            measured: phase,
+                            sigma: rel.hypot(options.amplitude_floor_rel),
+                        });
+                    }
                 } else if let Some(h) = m.peak_receptance_m_n {
                     features.push(Feature {
                         record: r,
@@ -482,6 +515,7 @@ mod persistent_tests {
                 windows: Vec::new(),
                 peak_receptance_m_n: None,
                 modal_constant: None,
+                modal_phase_rad: None,
                 persistent_line: false,
             })
             .collect();

@@ -14,7 +14,8 @@ use nalgebra::{DMatrix, DVector, Dyn, Owned};
 use rayon::prelude::*;
 
 use super::ReconcileError;
-use super::forward::{Bound, Evaluator, Matching};
+use super::forward::{Bound, Evaluator};
+use super::matching::Matching;
 use super::problem::Scale;
 
 /// Where σ(u) may start: a start value is moved this close to a bound at most (a search start, not an input).

@@ -19,8 +19,10 @@ use nalgebra::Complex;
 
 use super::ReconcileError;
 use super::candidates::{Candidate, Extension, Friction, ParamDef};
+use super::chain::{chain_gain, chain_phase};
 use super::coupling::{coupled_modes, participation};
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
+use super::matching::{Matching, match_modes_costed};
 use super::problem::{
     Baseline, BaselineParameter, DampingModel, ReconcileOptions, RecordInput, Scale, UncertainParameter,
 };
@@ -142,6 +144,8 @@ pub struct PredictedModes {
     pub damping: Vec<f64>,
     /// |gain| of the measurement chain at each mode.
     pub chain_gain: Vec<f64>,
+    /// Phase of the measurement chain's gain at each mode [rad] (what turns a real modal constant).
+    pub chain_phase: Vec<f64>,
     /// The entry is the alias of a mode above the Nyquist frequency folded into the band (it may or may not be seen:
     /// matching it is optional, and only its frequency is compared).
     pub alias: Vec<bool>,
@@ -173,6 +177,7 @@ impl PredictedModes {
             self.modal_constant.push(self.modal_constant[k]);
             self.damping.push((self.damping[k] * f / fa).min(0.9));
             self.chain_gain.push(self.chain_gain[k] * weight);
+            self.chain_phase.push(self.chain_phase[k]);
             self.alias.push(true);
         }
         self
@@ -193,6 +198,7 @@ impl PredictedModes {
             self.modal_constant.push(0.0);
             self.damping.push(0.01);
             self.chain_gain.push(1.0);
+            self.chain_phase.push(0.0);
             self.alias.push(true);
             self.visible.push(true);
             self.ghost.push(ghost);
@@ -222,110 +228,6 @@ impl PredictedModes {
 /// consistent with noise; bounded, so that such a line cannot drag the calibration of the bar's own modes (before,
 /// it was matched to whatever entry lay nearest, thousands of σ away, and decided the fit).
 pub const GHOST_SIGMAS: f64 = 10.0;
-
-/// Measured-mode → model-mode assignment, per record.
-pub type Matching = Vec<Vec<usize>>;
-
-/// Cost of leaving a model mode below the highest matched one without a measured counterpart, in units of
-/// ln²(ratio): skipping one mode costs as much as a 1.65× frequency error. Without it a soft model with a dense
-/// spectrum could "slide" its modes under the measured ones.
-const SKIP_COST: f64 = 0.25;
-
-/// Order-preserving assignment of measured frequencies to model frequencies minimising Σ ln²(ratio) plus
-/// [`SKIP_COST`] per skipped model mode.
-pub fn match_modes(measured_hz: &[f64], model_hz: &[f64]) -> Vec<usize> {
-    match_modes_optional(measured_hz, model_hz, &[])
-}
-
-/// Extra cost of matching a measured mode to an alias rather than a mode (in ln² units, a 2 % frequency error):
-/// a measured line is taken for an alias only when no mode of the model is near it.
-const ALIAS_COST: f64 = 4e-4;
-
-/// [`match_modes`] where model entries flagged in `optional` (aliases, in any order) cost nothing when skipped and
-/// [`ALIAS_COST`] when matched; the entries are matched in ascending frequency and the indices returned are the
-/// entries' own.
-pub fn match_modes_optional(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec<usize> {
-    match_modes_costed(measured_hz, model_hz, optional, &[])
-}
-
-/// [`match_modes_optional`] with an extra matching cost per model entry (ln² units; missing = 0).
-pub fn match_modes_costed(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..model_hz.len()).collect();
-    order.sort_by(|&a, &b| model_hz[a].total_cmp(&model_hz[b]));
-    let sorted: Vec<f64> = order.iter().map(|&i| model_hz[i]).collect();
-    let opt: Vec<bool> = order.iter().map(|&i| optional.get(i).copied().unwrap_or(false)).collect();
-    let ext: Vec<f64> = order.iter().map(|&i| extra.get(i).copied().unwrap_or(0.0)).collect();
-    match_sorted(measured_hz, &sorted, &opt, &ext).into_iter().map(|j| order[j]).collect()
-}
-
-fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
-    let skip = |j: usize| if optional.get(j).copied().unwrap_or(false) { 0.0 } else { SKIP_COST };
-    let skips = |a: usize, b: usize| (a..b).map(skip).sum::<f64>();
-    let (n, m) = (measured_hz.len(), model_hz.len());
-    if n == 0 {
-        return Vec::new();
-    }
-    if m < n {
-        // fewer model modes than measured (cannot happen with the solver's margin): nearest, possibly shared
-        return measured_hz
-            .iter()
-            .map(|f| {
-                (0..m)
-                    .min_by(|&a, &b| (model_hz[a] / f).ln().abs().total_cmp(&(model_hz[b] / f).ln().abs()))
-                    .unwrap_or(0)
-            })
-            .collect();
-    }
-    let d = |i: usize, j: usize| {
-        (model_hz[j] / measured_hz[i]).ln().powi(2)
-            + if optional.get(j).copied().unwrap_or(false) { ALIAS_COST } else { 0.0 }
-            + extra.get(j).copied().unwrap_or(0.0)
-    };
-    let inf = f64::INFINITY;
-    // cost[i][j]: best cost with measured i on model j (measured 0..i matched, skips below j counted)
-    let mut cost = vec![vec![inf; m]; n];
-    let mut from = vec![vec![0usize; m]; n];
-    for (j, c) in cost[0].iter_mut().enumerate() {
-        *c = d(0, j) + skips(0, j);
-    }
-    for i in 1..n {
-        for j in i..m {
-            let mut best = inf;
-            let mut arg = 0;
-            for (jp, &prev) in cost[i - 1].iter().enumerate().take(j).skip(i - 1) {
-                let c = prev + skips(jp + 1, j);
-                if c < best {
-                    best = c;
-                    arg = jp;
-                }
-            }
-            cost[i][j] = best + d(i, j);
-            from[i][j] = arg;
-        }
-    }
-    let mut j = (0..m).min_by(|&a, &b| cost[n - 1][a].total_cmp(&cost[n - 1][b])).unwrap_or(0);
-    let mut out = vec![0; n];
-    for i in (0..n).rev() {
-        out[i] = j;
-        if i > 0 {
-            j = from[i][j];
-        }
-    }
-    out
-}
-
-/// Measurement-chain gain |G(f)| of the extension.
-pub fn chain_gain(ext: &Extension, frequency_hz: f64, options: &ReconcileOptions) -> f64 {
-    let mut g = 1.0;
-    if let Some(fs) = ext.sensor_resonance_hz {
-        let r = frequency_hz / fs;
-        g /= Complex::new(1.0 - r * r, 2.0 * options.sensor_resonance_damping * r).norm();
-    }
-    if let Some(fc) = ext.anti_alias_hz {
-        g /= (1.0 + (frequency_hz / fc).powi(2 * options.anti_alias_order as i32)).sqrt();
-    }
-    g
-}
 
 /// Apply the baseline parameter values to a record's bar.
 pub fn apply_baseline(bar: &mut BoringBar, params: &[UncertainParameter], values: &[f64]) {
@@ -585,6 +487,7 @@ impl<'a> Evaluator<'a> {
                             })
                             .collect(),
                         chain_gain: cm.iter().map(|m| chain_gain(&ext, m.frequency_hz, self.options)).collect(),
+                        chain_phase: cm.iter().map(|m| chain_phase(&ext, m.frequency_hz, self.options)).collect(),
                         alias: vec![false; cm.len()],
                         visible: Vec::new(),
                         ghost: Vec::new(),
@@ -594,6 +497,7 @@ impl<'a> Evaluator<'a> {
                     let f: Vec<f64> = b.omega_rad_s.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect();
                     PredictedModes {
                         chain_gain: f.iter().map(|&f| chain_gain(&ext, f, self.options)).collect(),
+                        chain_phase: f.iter().map(|&f| chain_phase(&ext, f, self.options)).collect(),
                         frequency_hz: f,
                         modal_constant: (0..n).map(|k| b.phi_sensor[k] * b.phi_impact[k]).collect(),
                         damping: zeta,
@@ -705,6 +609,9 @@ impl<'a> Evaluator<'a> {
                     // a node of the model at the sensor or the hit: far from any measured modal constant
                     if c.is_finite() && c > 0.0 { c.ln() } else { -50.0 }
                 }
+                // the model's modes are real: only the chain turns them; compared modulo a half turn (the sign of
+                // r is not compared), as the equivalent angle nearest the measured one
+                FeatureKind::ModalPhase => f.measured + super::features::fold_half_turn(p.chain_phase[j] - f.measured),
             };
             out.push(v);
         }
@@ -881,35 +788,5 @@ impl<'a> Evaluator<'a> {
             h += p.modal_constant[l] / Complex::new(wl * wl - w * w, 2.0 * p.damping[l] * wl * w);
         }
         h.norm() * chain_gain(&self.layout.extension(theta, self.options), frequency_hz, self.options)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn an_unexplained_line_slot_takes_the_extra_line_not_a_distant_alias() {
-        // model: mode 1 at 1000 Hz, an alias at 2500 Hz; measured: mode 1 and a fixture line at 2349 Hz with its own
-        // unexplained-line slot (optional, small cost): the line goes to its slot, not to the alias 6 % away
-        let model = [1000.0, 2500.0, 2349.0];
-        let optional = [false, true, true];
-        let extra = [0.0, 0.0, 1e-5];
-        assert_eq!(match_modes_costed(&[1001.0, 2349.0], &model, &optional, &extra), vec![0, 2]);
-        // with a mode of the model right at the line, the mode wins
-        let model = [1000.0, 2349.5, 2349.0];
-        assert_eq!(match_modes_costed(&[1001.0, 2349.0], &model, &[false, false, true], &extra), vec![0, 1]);
-    }
-
-    #[test]
-    fn matching_prefers_order_and_skips_unobserved_modes() {
-        assert_eq!(match_modes(&[100.0, 600.0], &[101.0, 590.0, 1700.0]), vec![0, 1]);
-        // mode 2 unobserved (sensor at a node): the third model mode takes the 1700 Hz peak
-        assert_eq!(match_modes(&[100.0, 1690.0], &[101.0, 590.0, 1700.0]), vec![0, 2]);
-        // a dense soft model cannot slide a measured mode up past several of its modes (skipping two modes costs
-        // 0.5: 950 Hz wins over the exact 1000 Hz three modes up, and over 600 Hz one skip up, 0.5026 < 0.5109;
-        // with 900 Hz instead of 950 Hz the two would tie at 0.511 by the definition of SKIP_COST)
-        assert_eq!(match_modes(&[1000.0], &[300.0, 600.0, 950.0, 1000.0]), vec![2]);
-        assert_eq!(match_modes(&[1000.0], &[300.0, 650.0, 950.0, 1000.0]), vec![1]);
     }
 }

@@ -22,6 +22,7 @@
 //! random number comes from a seeded generator.
 
 pub mod candidates;
+pub mod chain;
 pub mod context;
 pub mod coupling;
 pub mod direction;
@@ -30,6 +31,7 @@ pub mod features;
 pub mod fit;
 pub mod forward;
 pub mod locate;
+pub mod matching;
 pub mod plots;
 pub mod present;
 pub mod problem;

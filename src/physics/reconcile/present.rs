@@ -77,6 +77,7 @@ pub fn fill(
             FeatureKind::DampingSlope { .. } => ("damping_slope_per_m", None, f.measured),
             FeatureKind::PeakAmplitude => ("peak_amplitude", None, f.measured.exp()),
             FeatureKind::ModalConstant => ("modal_constant", None, f.measured.exp()),
+            FeatureKind::ModalPhase => ("modal_phase_rad", None, f.measured),
         };
         report.residual_map.push(ResidualCell {
             record: problem.records[f.record].name.clone(),

@@ -102,6 +102,7 @@ pub(crate) fn candidate_context(
         mean_damping: if damping.is_empty() { 0.01 } else { damping.iter().sum::<f64>() / damping.len() as f64 },
         max_window_displacement_m: if max_disp > 0.0 { max_disp } else { 1e-6 },
         suspicious_hz: persistent_then_suspicious(measured, set, &base.residuals),
+        cavity_length_m: problem.options.cavity.length_m,
     }
 }
 

@@ -1,0 +1,125 @@
+//! The measured → model mode assignment: an order-preserving dynamic programme over ln² frequency ratios, with a
+//! cost for skipping a model mode, optional entries (aliases, chain lines, unexplained-line slots) that cost
+//! nothing when left unmatched, and an extra cost per entry. Pure combinatorics on frequency lists; the forward
+//! model ([`super::forward`]) decides which entries exist.
+
+/// Measured-mode → model-mode assignment, per record.
+pub type Matching = Vec<Vec<usize>>;
+
+/// Cost of leaving a model mode below the highest matched one without a measured counterpart, in units of
+/// ln²(ratio): skipping one mode costs as much as a 1.65× frequency error. Without it a soft model with a dense
+/// spectrum could "slide" its modes under the measured ones.
+const SKIP_COST: f64 = 0.25;
+
+/// Order-preserving assignment of measured frequencies to model frequencies minimising Σ ln²(ratio) plus
+/// [`SKIP_COST`] per skipped model mode.
+pub fn match_modes(measured_hz: &[f64], model_hz: &[f64]) -> Vec<usize> {
+    match_modes_optional(measured_hz, model_hz, &[])
+}
+
+/// Extra cost of matching a measured mode to an alias rather than a mode (in ln² units, a 2 % frequency error):
+/// a measured line is taken for an alias only when no mode of the model is near it.
+const ALIAS_COST: f64 = 4e-4;
+
+/// [`match_modes`] where model entries flagged in `optional` (aliases, in any order) cost nothing when skipped and
+/// [`ALIAS_COST`] when matched; the entries are matched in ascending frequency and the indices returned are the
+/// entries' own.
+pub fn match_modes_optional(measured_hz: &[f64], model_hz: &[f64], optional: &[bool]) -> Vec<usize> {
+    match_modes_costed(measured_hz, model_hz, optional, &[])
+}
+
+/// [`match_modes_optional`] with an extra matching cost per model entry (ln² units; missing = 0).
+pub fn match_modes_costed(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..model_hz.len()).collect();
+    order.sort_by(|&a, &b| model_hz[a].total_cmp(&model_hz[b]));
+    let sorted: Vec<f64> = order.iter().map(|&i| model_hz[i]).collect();
+    let opt: Vec<bool> = order.iter().map(|&i| optional.get(i).copied().unwrap_or(false)).collect();
+    let ext: Vec<f64> = order.iter().map(|&i| extra.get(i).copied().unwrap_or(0.0)).collect();
+    match_sorted(measured_hz, &sorted, &opt, &ext).into_iter().map(|j| order[j]).collect()
+}
+
+fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
+    let skip = |j: usize| if optional.get(j).copied().unwrap_or(false) { 0.0 } else { SKIP_COST };
+    let skips = |a: usize, b: usize| (a..b).map(skip).sum::<f64>();
+    let (n, m) = (measured_hz.len(), model_hz.len());
+    if n == 0 {
+        return Vec::new();
+    }
+    if m < n {
+        // fewer model modes than measured (cannot happen with the solver's margin): nearest, possibly shared
+        return measured_hz
+            .iter()
+            .map(|f| {
+                (0..m)
+                    .min_by(|&a, &b| (model_hz[a] / f).ln().abs().total_cmp(&(model_hz[b] / f).ln().abs()))
+                    .unwrap_or(0)
+            })
+            .collect();
+    }
+    let d = |i: usize, j: usize| {
+        (model_hz[j] / measured_hz[i]).ln().powi(2)
+            + if optional.get(j).copied().unwrap_or(false) { ALIAS_COST } else { 0.0 }
+            + extra.get(j).copied().unwrap_or(0.0)
+    };
+    let inf = f64::INFINITY;
+    // cost[i][j]: best cost with measured i on model j (measured 0..i matched, skips below j counted)
+    let mut cost = vec![vec![inf; m]; n];
+    let mut from = vec![vec![0usize; m]; n];
+    for (j, c) in cost[0].iter_mut().enumerate() {
+        *c = d(0, j) + skips(0, j);
+    }
+    for i in 1..n {
+        for j in i..m {
+            let mut best = inf;
+            let mut arg = 0;
+            for (jp, &prev) in cost[i - 1].iter().enumerate().take(j).skip(i - 1) {
+                let c = prev + skips(jp + 1, j);
+                if c < best {
+                    best = c;
+                    arg = jp;
+                }
+            }
+            cost[i][j] = best + d(i, j);
+            from[i][j] = arg;
+        }
+    }
+    let mut j = (0..m).min_by(|&a, &b| cost[n - 1][a].total_cmp(&cost[n - 1][b])).unwrap_or(0);
+    let mut out = vec![0; n];
+    for i in (0..n).rev() {
+        out[i] = j;
+        if i > 0 {
+            j = from[i][j];
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unexplained_line_slot_takes_the_extra_line_not_a_distant_alias() {
+        // model: mode 1 at 1000 Hz, an alias at 2500 Hz; measured: mode 1 and a fixture line at 2349 Hz with its own
+        // unexplained-line slot (optional, small cost): the line goes to its slot, not to the alias 6 % away
+        let model = [1000.0, 2500.0, 2349.0];
+        let optional = [false, true, true];
+        let extra = [0.0, 0.0, 1e-5];
+        assert_eq!(match_modes_costed(&[1001.0, 2349.0], &model, &optional, &extra), vec![0, 2]);
+        // with a mode of the model right at the line, the mode wins
+        let model = [1000.0, 2349.5, 2349.0];
+        assert_eq!(match_modes_costed(&[1001.0, 2349.0], &model, &[false, false, true], &extra), vec![0, 1]);
+    }
+
+    #[test]
+    fn matching_prefers_order_and_skips_unobserved_modes() {
+        assert_eq!(match_modes(&[100.0, 600.0], &[101.0, 590.0, 1700.0]), vec![0, 1]);
+        // mode 2 unobserved (sensor at a node): the third model mode takes the 1700 Hz peak
+        assert_eq!(match_modes(&[100.0, 1690.0], &[101.0, 590.0, 1700.0]), vec![0, 2]);
+        // a dense soft model cannot slide a measured mode up past several of its modes (skipping two modes costs
+        // 0.5: 950 Hz wins over the exact 1000 Hz three modes up, and over 600 Hz one skip up, 0.5026 < 0.5109;
+        // with 900 Hz instead of 950 Hz the two would tie at 0.511 by the definition of SKIP_COST)
+        assert_eq!(match_modes(&[1000.0], &[300.0, 600.0, 950.0, 1000.0]), vec![2]);
+        assert_eq!(match_modes(&[1000.0], &[300.0, 650.0, 950.0, 1000.0]), vec![1]);
+    }
+}
