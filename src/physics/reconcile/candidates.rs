@@ -43,6 +43,11 @@ impl Default for CavityGeometry {
     }
 }
 
+/// Whether a bored-bar parameter list is the second form, with the bore's length fitted ([`Candidate::forms`]).
+fn fits_bore_length(params: &[ParamDef]) -> bool {
+    params.get(1).is_some_and(|p| p.name == "bore_length_m")
+}
+
 /// One hypothesis of left-out physics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Candidate {
@@ -510,7 +515,7 @@ impl Candidate {
                     Friction::Linear { gain_per_m: v(0) }
                 })
             }
-            Candidate::HollowWithBalls if params.get(1).is_some_and(|p| p.name == "bore_length_m") => {
+            Candidate::HollowWithBalls if fits_bore_length(params) => {
                 ext.cavity = Some((v(0), v(2), CavityGeometry { length_m: v(1), ..cavity }))
             }
             Candidate::HollowWithBalls => ext.cavity = Some((v(0), v(1), cavity)),
@@ -604,7 +609,7 @@ impl Candidate {
                     )
                 }
             }
-            Candidate::HollowWithBalls if params.get(1).is_some_and(|p| p.name == "bore_length_m") => format!(
+            Candidate::HollowWithBalls if fits_bore_length(params) => format!(
                 "the bar is bored to Ø{:.2} mm over {:.0} mm and carries balls filling {:.0} % of the cavity's mass",
                 1e3 * v(0),
                 1e3 * v(1),
@@ -622,5 +627,31 @@ impl Candidate {
                 format!("the response channel passes a low-pass filter with cut-off {:.0} Hz", v(0))
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn param(name: &'static str) -> ParamDef {
+        ParamDef { name, unit: "", min: 0.0, max: 1.0, scale: Scale::Linear, starts: vec![0.5], null: 0.0 }
+    }
+
+    #[test]
+    fn bored_bar_forms_use_the_declared_or_the_fitted_length() {
+        let declared = CavityGeometry::default();
+        // first form (Ø, fill): the declared cavity
+        let mut ext = Extension::default();
+        let p = [param("inner_diameter_m"), param("ball_fill")];
+        Candidate::HollowWithBalls.extend(&mut ext, &p, &[0.008, 0.4], declared);
+        assert_eq!(ext.cavity, Some((0.008, 0.4, declared)));
+        // second form (Ø, ℓ, fill): the same start and pitch, the fitted length
+        let mut ext = Extension::default();
+        let p = [param("inner_diameter_m"), param("bore_length_m"), param("ball_fill")];
+        Candidate::HollowWithBalls.extend(&mut ext, &p, &[0.008, 0.12, 0.4], declared);
+        assert_eq!(ext.cavity, Some((0.008, 0.4, CavityGeometry { length_m: 0.12, ..declared })));
+        let words = Candidate::HollowWithBalls.explain(&p, &[0.008, 0.12, 0.4]);
+        assert!(words.contains("Ø8.00 mm over 120 mm") && words.contains("40 %"), "{words}");
     }
 }

@@ -12,15 +12,10 @@ pub fn chain_gain(ext: &Extension, frequency_hz: f64, options: &ReconcileOptions
     chain_response(ext, frequency_hz, options).norm()
 }
 
-/// Phase of the extension's measurement-chain gain arg G(f) [rad].
-pub fn chain_phase(ext: &Extension, frequency_hz: f64, options: &ReconcileOptions) -> f64 {
-    chain_response(ext, frequency_hz, options).arg()
-}
-
 /// The complex gain G(f) of the extension's undeclared chain on the response channel: the mounted sensor's
 /// resonance 1/(1 − r² + 2iζ_s r) and an analog Butterworth low-pass of the options' order (its poles on the unit
 /// circle, G = Π (−p_k)/(iω/ω_c − p_k): |G|² = 1/(1 + (f/f_c)^2n)).
-fn chain_response(ext: &Extension, frequency_hz: f64, options: &ReconcileOptions) -> Complex<f64> {
+pub fn chain_response(ext: &Extension, frequency_hz: f64, options: &ReconcileOptions) -> Complex<f64> {
     let mut g = Complex::new(1.0, 0.0);
     if let Some(fs) = ext.sensor_resonance_hz {
         let r = frequency_hz / fs;
@@ -55,13 +50,13 @@ mod tests {
             assert!((chain_gain(&e, f, &o) - expect).abs() < 1e-12, "{f}");
         }
         // order 4: −180° at the corner, and −2.6131·(f/f_c) rad well below it (Σ 1/sin θ_k, the DC group delay)
-        assert!((chain_phase(&e, 1000.0, &o).abs() - std::f64::consts::PI).abs() < 1e-9);
-        assert!((chain_phase(&e, 1.0, &o) / 1e-3 + 2.613_125_929_752_753).abs() < 1e-4);
+        assert!((chain_response(&e, 1000.0, &o).arg().abs() - std::f64::consts::PI).abs() < 1e-9);
+        assert!((chain_response(&e, 1.0, &o).arg() / 1e-3 + 2.613_125_929_752_753).abs() < 1e-4);
         // a sensor resonance turns the phase by −atan(2ζr/(1 − r²)) below f_s
         let e = ext(None, Some(2000.0));
         let r: f64 = 0.5;
         let z = o.sensor_resonance_damping;
-        assert!((chain_phase(&e, 1000.0, &o) + (2.0 * z * r).atan2(1.0 - r * r)).abs() < 1e-12);
-        assert_eq!(chain_phase(&ext(None, None), 500.0, &o), 0.0);
+        assert!((chain_response(&e, 1000.0, &o).arg() + (2.0 * z * r).atan2(1.0 - r * r)).abs() < 1e-12);
+        assert_eq!(chain_response(&ext(None, None), 500.0, &o).arg(), 0.0);
     }
 }

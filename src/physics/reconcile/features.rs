@@ -504,6 +504,17 @@ impl FeatureSet {
 mod persistent_tests {
     use super::*;
 
+    #[test]
+    fn phases_fold_to_the_nearest_half_turn() {
+        let pi = std::f64::consts::PI;
+        for (x, folded) in [(0.3, 0.3), (-0.3, -0.3), (pi - 0.2, -0.2), (-pi + 0.2, 0.2), (2.0 * pi + 0.1, 0.1)] {
+            assert!((fold_half_turn(x) - folded).abs() < 1e-12, "{x} -> {}", fold_half_turn(x));
+        }
+        // the interval is (−π/2, π/2]
+        assert!((fold_half_turn(0.5 * pi) - 0.5 * pi).abs() < 1e-12);
+        assert!((fold_half_turn(-0.5 * pi) - 0.5 * pi).abs() < 1e-12);
+    }
+
     fn rec(freqs: &[f64]) -> RecordFeatures {
         let mut r = RecordFeatures::empty();
         r.modes = freqs

@@ -19,7 +19,7 @@ use nalgebra::Complex;
 
 use super::ReconcileError;
 use super::candidates::{Candidate, Extension, Friction, ParamDef};
-use super::chain::{chain_gain, chain_phase};
+use super::chain::{chain_gain, chain_response};
 use super::coupling::{coupled_modes, participation};
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
 use super::matching::{Matching, match_modes_costed};
@@ -477,6 +477,7 @@ impl<'a> Evaluator<'a> {
             let p = match (ext.base, &b.gamma) {
                 (Some((fb, mb, zb)), Some((gamma, mass))) => {
                     let cm = coupled_modes(&b.omega_rad_s, &b.phi_sensor, &b.phi_impact, gamma, *mass, fb, mb)?;
+                    let g: Vec<_> = cm.iter().map(|m| chain_response(&ext, m.frequency_hz, self.options)).collect();
                     PredictedModes {
                         frequency_hz: cm.iter().map(|m| m.frequency_hz).collect(),
                         modal_constant: cm.iter().map(|m| m.at_sensor * m.at_impact).collect(),
@@ -486,8 +487,8 @@ impl<'a> Evaluator<'a> {
                                 (0..n).map(|k| m.energy_weights[k] * zeta[k]).sum::<f64>() + m.energy_weights[n] * zb
                             })
                             .collect(),
-                        chain_gain: cm.iter().map(|m| chain_gain(&ext, m.frequency_hz, self.options)).collect(),
-                        chain_phase: cm.iter().map(|m| chain_phase(&ext, m.frequency_hz, self.options)).collect(),
+                        chain_gain: g.iter().map(|g| g.norm()).collect(),
+                        chain_phase: g.iter().map(|g| g.arg()).collect(),
                         alias: vec![false; cm.len()],
                         visible: Vec::new(),
                         ghost: Vec::new(),
@@ -495,9 +496,11 @@ impl<'a> Evaluator<'a> {
                 }
                 _ => {
                     let f: Vec<f64> = b.omega_rad_s.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect();
+                    // the chain's complex gain once per mode: its modulus scales the modal constant, its phase turns it
+                    let g: Vec<_> = f.iter().map(|&f| chain_response(&ext, f, self.options)).collect();
                     PredictedModes {
-                        chain_gain: f.iter().map(|&f| chain_gain(&ext, f, self.options)).collect(),
-                        chain_phase: f.iter().map(|&f| chain_phase(&ext, f, self.options)).collect(),
+                        chain_gain: g.iter().map(|g| g.norm()).collect(),
+                        chain_phase: g.iter().map(|g| g.arg()).collect(),
                         frequency_hz: f,
                         modal_constant: (0..n).map(|k| b.phi_sensor[k] * b.phi_impact[k]).collect(),
                         damping: zeta,
