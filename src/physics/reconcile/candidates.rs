@@ -104,8 +104,11 @@ pub struct CandidateContext {
     pub damping_fitted: bool,
     /// Mean measured damping ratio.
     pub mean_damping: f64,
-    /// Largest displacement amplitude in the damping windows [m].
+    /// Largest displacement amplitude at the sensor in the damping windows or at the start of a decay [m].
     pub max_window_displacement_m: f64,
+    /// Range over the measured modes of πω²/(2|Φ(sensor)|) [N/(√kg·m)]: a dry-friction decrement c [m] times it is
+    /// the modal friction force (empty range (∞, 0) without modal constants).
+    pub modal_force_per_decrement: (f64, f64),
     /// Frequencies of the baseline's worst-fitting measured modes (seeds for the base-mode search).
     pub suspicious_hz: Vec<f64>,
     /// Length of the declared cavity geometry (the options') [m]: the bored-bar candidate's second form frees it.
@@ -121,14 +124,30 @@ pub enum Friction {
     Linear { gain_per_m: f64 },
     /// ζ = ζ₀ + c/X, c [m] (the amplitude lost per cycle is 2πc).
     Coulomb { amplitude_m: f64 },
+    /// Dry friction of one constant force F [N/√kg] on every mode's mass-normalised coordinate, at every
+    /// configuration: for mode shape Φ(sensor) and ω it is [`Friction::Coulomb`] with c = 2F|Φ(sensor)|/(πω²)
+    /// (energy lost per cycle 4FQ against 2πζω²Q²). Resolve it per mode with [`Friction::for_mode`].
+    CoulombModal { force_n_per_sqrt_kg: f64 },
 }
 
 impl Friction {
-    /// The friction term at displacement amplitude `x_m`.
+    /// The form at one mode with |Φ(sensor)| `sensor_shape` [1/√kg] and natural frequency `omega` [rad/s]: the
+    /// modal-force form becomes its decrement there; the other forms are the same at every mode.
+    pub fn for_mode(self, sensor_shape: f64, omega: f64) -> Friction {
+        match self {
+            Friction::CoulombModal { force_n_per_sqrt_kg: f } => Friction::Coulomb {
+                amplitude_m: 2.0 * f * sensor_shape.abs() / (std::f64::consts::PI * omega * omega).max(1e-300),
+            },
+            other => other,
+        }
+    }
+
+    /// The friction term at displacement amplitude `x_m` (a modal-force form must be resolved first: it adds 0).
     pub fn at(&self, x_m: f64) -> f64 {
         match *self {
             Friction::Linear { gain_per_m } => gain_per_m * x_m,
             Friction::Coulomb { amplitude_m } => amplitude_m / x_m.max(1e-300),
+            Friction::CoulombModal { .. } => 0.0,
         }
     }
 
@@ -155,6 +174,7 @@ impl Friction {
                 let den = x0_m - (c / zeta0) * u.ln_1p();
                 if den <= 0.0 { 2.0 * c / x0_m } else { zeta0 * x0_m / den }
             }
+            Friction::CoulombModal { .. } => zeta0,
         }
     }
 }
@@ -456,7 +476,8 @@ impl Candidate {
     }
 
     /// The alternative parametrisations (forms) of this candidate that are fitted in turn, the best kept: friction as
-    /// micro-slip (ζ₀ + γX) and as dry Coulomb friction (ζ₀ + c/X); one form for the others.
+    /// micro-slip (ζ₀ + γX), as dry Coulomb friction with one decrement at the sensor (ζ₀ + c/X) and as dry friction
+    /// of one modal force (c = 2F|Φ(sensor)|/(πω²) per mode and overhang); two bored-bar forms; one form for the others.
     pub fn forms(&self, c: &CandidateContext) -> Result<Vec<Vec<ParamDef>>, String> {
         let first = self.parameters(c)?;
         if *self == Candidate::HollowWithBalls {
@@ -492,7 +513,21 @@ impl Candidate {
             starts: log_starts(1e-4 * z * x, 3.0 * z * x, 5),
             null: 1e-4 * z * x,
         }];
-        Ok(vec![first, coulomb])
+        let (lo, hi) = c.modal_force_per_decrement;
+        if !(lo.is_finite() && hi > 0.0) {
+            return Ok(vec![first, coulomb]);
+        }
+        let (f_min, f_max) = (1e-4 * z * x * lo, 3.0 * z * x * hi);
+        let modal = vec![ParamDef {
+            name: "coulomb_modal_force_n_per_sqrt_kg",
+            unit: "N/kg^0.5",
+            min: f_min,
+            max: f_max,
+            scale: Scale::Log,
+            starts: log_starts(f_min, f_max, 5),
+            null: f_min,
+        }];
+        Ok(vec![first, coulomb, modal])
     }
 
     /// Add this candidate's physics with parameter `values` (in the order of [`Candidate::parameters`]) to `ext`.
@@ -509,10 +544,10 @@ impl Candidate {
                 ext.base = Some((v(0), v(1), if values.len() > 2 { v(2) } else { 0.02 }));
             }
             Candidate::AmplitudeDependentDamping => {
-                ext.friction = Some(if form == Some("coulomb_amplitude_m") {
-                    Friction::Coulomb { amplitude_m: v(0) }
-                } else {
-                    Friction::Linear { gain_per_m: v(0) }
+                ext.friction = Some(match form {
+                    Some("coulomb_amplitude_m") => Friction::Coulomb { amplitude_m: v(0) },
+                    Some("coulomb_modal_force_n_per_sqrt_kg") => Friction::CoulombModal { force_n_per_sqrt_kg: v(0) },
+                    _ => Friction::Linear { gain_per_m: v(0) },
                 })
             }
             Candidate::HollowWithBalls if fits_bore_length(params) => {
@@ -595,7 +630,14 @@ impl Candidate {
                 if values.len() > 2 { format!(", damping {:.4}", v(2)) } else { String::new() }
             ),
             Candidate::AmplitudeDependentDamping => {
-                if form == Some("coulomb_amplitude_m") {
+                if form == Some("coulomb_modal_force_n_per_sqrt_kg") {
+                    format!(
+                        "dry (Coulomb) friction: a constant force of {:.3e} N/√kg on every mode's mass-normalised \
+                         coordinate, the same at every overhang (each cycle loses 4F/ω² of the modal amplitude): \
+                         damping rises as the vibration dies out and is higher after a softer hit",
+                        v(0)
+                    )
+                } else if form == Some("coulomb_amplitude_m") {
                     format!(
                         "dry (Coulomb) friction: each cycle loses a constant {:.3} nm of the mode's amplitude at the \
                          sensor (ζ = ζ₀ + c/X, c = {:.3e} m): damping rises as the vibration dies out",
@@ -636,6 +678,23 @@ mod tests {
 
     fn param(name: &'static str) -> ParamDef {
         ParamDef { name, unit: "", min: 0.0, max: 1.0, scale: Scale::Linear, starts: vec![0.5], null: 0.0 }
+    }
+
+    #[test]
+    fn a_modal_friction_force_is_the_decrement_of_its_energy_balance() {
+        // x'' + 2ζωx' + ω²x = −F sign(x'): per cycle friction takes 4FQ, viscous 2πζω²Q², so ζ_eq = 2F/(πω²Q); at the
+        // sensor X = |Φ|Q, hence c = 2F|Φ|/(πω²) and ζ_eq = c/X
+        let (f, phi, w) = (0.3, -2.5, 2.0 * std::f64::consts::PI * 700.0);
+        let Friction::Coulomb { amplitude_m: c } = Friction::CoulombModal { force_n_per_sqrt_kg: f }.for_mode(phi, w)
+        else {
+            panic!("not resolved")
+        };
+        let q = 1e-5;
+        let zeta_eq = 2.0 * f / (std::f64::consts::PI * w * w * q);
+        assert!((Friction::Coulomb { amplitude_m: c }.at(phi.abs() * q) / zeta_eq - 1.0).abs() < 1e-12);
+        // the other forms are the same at every mode
+        let lin = Friction::Linear { gain_per_m: 3.0 };
+        assert_eq!(lin.for_mode(phi, w), lin);
     }
 
     #[test]

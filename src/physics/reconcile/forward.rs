@@ -140,6 +140,8 @@ pub struct PredictedModes {
     pub frequency_hz: Vec<f64>,
     /// Φ(sensor)·Φ(impact) [1/kg].
     pub modal_constant: Vec<f64>,
+    /// Φ(sensor) of the mass-normalised mode [1/√kg] (what turns a modal friction force into a decrement there).
+    pub sensor_shape: Vec<f64>,
     /// Damping ratio of each mode (model values).
     pub damping: Vec<f64>,
     /// |gain| of the measurement chain at each mode.
@@ -178,6 +180,7 @@ impl PredictedModes {
             self.damping.push((self.damping[k] * f / fa).min(0.9));
             self.chain_gain.push(self.chain_gain[k] * weight);
             self.chain_phase.push(self.chain_phase[k]);
+            self.sensor_shape.push(self.sensor_shape[k]);
             self.alias.push(true);
         }
         self
@@ -199,6 +202,7 @@ impl PredictedModes {
             self.damping.push(0.01);
             self.chain_gain.push(1.0);
             self.chain_phase.push(0.0);
+            self.sensor_shape.push(0.0);
             self.alias.push(true);
             self.visible.push(true);
             self.ghost.push(ghost);
@@ -481,6 +485,7 @@ impl<'a> Evaluator<'a> {
                     PredictedModes {
                         frequency_hz: cm.iter().map(|m| m.frequency_hz).collect(),
                         modal_constant: cm.iter().map(|m| m.at_sensor * m.at_impact).collect(),
+                        sensor_shape: cm.iter().map(|m| m.at_sensor).collect(),
                         damping: cm
                             .iter()
                             .map(|m| {
@@ -503,6 +508,7 @@ impl<'a> Evaluator<'a> {
                         chain_phase: g.iter().map(|g| g.arg()).collect(),
                         frequency_hz: f,
                         modal_constant: (0..n).map(|k| b.phi_sensor[k] * b.phi_impact[k]).collect(),
+                        sensor_shape: b.phi_sensor.clone(),
                         damping: zeta,
                         alias: vec![false; n],
                         visible: Vec::new(),
@@ -630,16 +636,21 @@ impl<'a> Evaluator<'a> {
         z0: f64,
         friction: Option<Friction>,
     ) -> f64 {
+        let friction =
+            friction.map(|fr| fr.for_mode(p.sensor_shape[j], 2.0 * std::f64::consts::PI * p.frequency_hz[j]));
         match (f.kind, friction) {
             (FeatureKind::Damping, _) => self.effective_damping(p, f.record, j, z0, friction),
             (FeatureKind::DampingLevel { displacement_m, inverse_mean_per_m }, Some(fr)) => match fr {
                 Friction::Linear { gain_per_m } => z0 + gain_per_m * displacement_m,
                 Friction::Coulomb { amplitude_m } => z0 + amplitude_m * inverse_mean_per_m,
+                // resolved above
+                Friction::CoulombModal { .. } => z0,
             },
             (FeatureKind::DampingLevel { .. }, None) => z0,
             (FeatureKind::DampingSlope { inverse_slope }, Some(fr)) => match fr {
                 Friction::Linear { gain_per_m } => gain_per_m,
                 Friction::Coulomb { amplitude_m } => amplitude_m * inverse_slope,
+                Friction::CoulombModal { .. } => 0.0,
             },
             (FeatureKind::DampingSlope { .. }, None) => 0.0,
             _ => z0,
@@ -743,6 +754,7 @@ impl<'a> Evaluator<'a> {
     ) -> f64 {
         let Some(fr) = friction else { return z0 };
         let w = 2.0 * std::f64::consts::PI * p.frequency_hz[j];
+        let fr = fr.for_mode(p.sensor_shape[j], w);
         let Some(fh) = self.measured[record].pulse_spectrum(p.frequency_hz[j]) else { return z0 };
         let x0 = p.modal_constant[j].abs() * fh / w;
         if !(x0.is_finite() && x0 > 0.0) {

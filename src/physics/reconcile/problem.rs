@@ -195,11 +195,15 @@ pub struct AcceptanceRule {
     /// "Consistent with noise": χ² ≤ dof + this × √(2 dof) and held-out RMS² ≤ 1 + this × √(2 / n_heldout)
     /// (default 3, i.e. about the 0.2 % upper tail).
     pub noise_sigmas: f64,
+    /// An explanation must fit: χ²/n of the model with it at most this (default 100, residuals of 10σ on average).
+    /// A candidate that lowers a gross mismatch by orders of magnitude but leaves it gross has not explained it —
+    /// something else is missing as well — and is reported as a partial improvement, never as the missing physics.
+    pub max_chi2_per_feature: f64,
 }
 
 impl Default for AcceptanceRule {
     fn default() -> Self {
-        Self { min_delta_bic: 10.0, min_heldout_gain: 3.0, noise_sigmas: 3.0 }
+        Self { min_delta_bic: 10.0, min_heldout_gain: 3.0, noise_sigmas: 3.0, max_chi2_per_feature: 100.0 }
     }
 }
 
@@ -418,6 +422,7 @@ impl ReconcileProblem {
             ("options.cavity.ball_pitch_m", o.cavity.ball_pitch_m),
             ("options.acceptance.min_heldout_gain", o.acceptance.min_heldout_gain),
             ("options.acceptance.noise_sigmas", o.acceptance.noise_sigmas),
+            ("options.acceptance.max_chi2_per_feature", o.acceptance.max_chi2_per_feature),
         ] {
             finite_positive(f, v)?;
         }

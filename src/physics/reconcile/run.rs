@@ -70,6 +70,21 @@ pub(crate) fn candidate_context(
             })
         })
         .fold(0.0, f64::max);
+    // the displacement amplitude at the sensor each hit starts a mode's decay with, |r|·|F̂(ω)|/ω, and the factor
+    // πω²/(2√|r|) that turns a dry-friction decrement c [m] into a modal friction force (√|r| ≈ |Φ(sensor)|, the
+    // sensor being near the hit): the friction forms' search ranges
+    let mut hit_disp: Vec<(f64, f64)> = Vec::new();
+    for m in measured {
+        for x in &m.modes {
+            let (Some((c, _)), Some(fh)) = (x.modal_constant, m.pulse_spectrum(x.frequency_hz)) else { continue };
+            let w = 2.0 * std::f64::consts::PI * x.frequency_hz;
+            let x0 = c * fh / w;
+            if x0.is_finite() && x0 > 0.0 {
+                hit_disp.push((x0, std::f64::consts::PI * w * w / (2.0 * c.sqrt())));
+            }
+        }
+    }
+    let max_disp = hit_disp.iter().map(|h| h.0).fold(max_disp, f64::max);
     let b0 = &recs[0].bar;
     CandidateContext {
         all_winkler: recs.iter().all(|r| matches!(r.bar.clamp, ClampSpec::Winkler { .. })),
@@ -101,6 +116,10 @@ pub(crate) fn candidate_context(
             .any(|(i, r)| recs[..i].iter().any(|o| o.configuration == r.configuration)),
         mean_damping: if damping.is_empty() { 0.01 } else { damping.iter().sum::<f64>() / damping.len() as f64 },
         max_window_displacement_m: if max_disp > 0.0 { max_disp } else { 1e-6 },
+        modal_force_per_decrement: (
+            hit_disp.iter().map(|h| h.1).fold(f64::INFINITY, f64::min),
+            hit_disp.iter().map(|h| h.1).fold(0.0, f64::max),
+        ),
         suspicious_hz: persistent_then_suspicious(measured, set, &base.residuals),
         cavity_length_m: problem.options.cavity.length_m,
     }
@@ -448,6 +467,7 @@ pub fn reconcile(
         discriminating_measurement.as_deref(),
         &ranked,
         &direction_checks,
+        &rule,
     );
     // The verdict is what a user reads first: a record left out must be visible there, not only in a list.
     let verdict = if skipped.is_empty() {

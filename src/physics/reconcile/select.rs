@@ -2,14 +2,15 @@
 //! when another explanation fits about as well (the ambiguity rule), and the verdict in words.
 //!
 //! **Acceptance** ([`super::problem::AcceptanceRule`]): a candidate is accepted when BIC(reference) − BIC(candidate) >
-//! `min_delta_bic` (10) **and** held-out RMS(reference) / held-out RMS(candidate) > `min_heldout_gain` (3) **and** its
-//! fitted values are physically plausible ([`Candidate::implausible`]: no parameter pinned to a search bound, no bore
+//! `min_delta_bic` (10) **and** held-out RMS(reference) / held-out RMS(candidate) > `min_heldout_gain` (3) **and** it
+//! fits (χ²/n ≤ `max_chi2_per_feature`, 100: a model that still misses by 10σ on average has not explained the
+//! mismatch, however much it lowered it) **and** its fitted values are physically plausible ([`Candidate::implausible`]: no parameter pinned to a search bound, no bore
 //! over 60 % of the diameter, no base mass over 100 bars, …). The reference is the calibrated baseline (for a pair,
 //! the best accepted single it extends, else the baseline). Of the accepted the lowest BIC wins; pairs are tried when
 //! the best single does not reach noise. Nothing accepted = no missing physics claimed.
 //!
 //! **Ambiguity**: another fitted model B is an equally good explanation of the chosen A when B is plausible, explains
-//! something (BIC(baseline) − BIC(B) > `min_delta_bic`), its candidates are not A's plus more (a refinement of A is
+//! something (BIC(baseline) − BIC(B) > `min_delta_bic`), fits (χ²/n ≤ `max_chi2_per_feature`), its candidates are not A's plus more (a refinement of A is
 //! not an alternative to it), and BIC(B) − BIC(A) < `min_delta_bic` (10: "strong" evidence on the Kass–Raftery scale
 //! is what it takes to prefer one over the other). B need not pass the held-out test itself: when the data cannot
 //! prefer A to B, A's held-out success does not make B wrong, and naming A alone would claim more than the data say.
@@ -63,6 +64,7 @@ pub fn score(
     }
     let accepted = reference.is_some()
         && implausible.is_empty()
+        && chi2 / nf <= rule.max_chi2_per_feature
         && delta_bic > rule.min_delta_bic
         && heldout_gain.is_some_and(|g| g > rule.min_heldout_gain);
     let names = fitted.layout.names();
@@ -126,6 +128,7 @@ pub fn alternatives<'a>(
                 && s.implausible.is_empty()
                 && !chosen.candidates.iter().all(|c| s.candidates.contains(c))
                 && s.delta_bic_vs_baseline > rule.min_delta_bic
+                && s.chi2 / s.n_features.max(1) as f64 <= rule.max_chi2_per_feature
                 && s.bic - chosen.bic < rule.min_delta_bic
         })
         .collect();
@@ -149,14 +152,21 @@ pub fn rule_text(problem: &ReconcileProblem) -> String {
     let r = &problem.options.acceptance;
     format!(
         "a candidate is accepted when BIC(baseline) − BIC(candidate) > {} and the held-out RMS error falls by more than \
-         {}× against the calibrated baseline, and its fitted values are physically plausible (no parameter on a \
-         search bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the lowest BIC of the \
+         {}× against the calibrated baseline, it fits (χ²/n ≤ {}), and its fitted values are physically plausible \
+         (no parameter on a search bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the \
+         lowest BIC of the \
          accepted wins; when it is not consistent with noise (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + \
          {}·√(2/n)), pairs of the {} best candidates are tried and accepted by the same rule against it; another \
-         plausible explanation that improves on the baseline and whose BIC is within {} of the chosen one's (and \
+         plausible explanation that fits, improves on the baseline and whose BIC is within {} of the chosen one's (and \
          that is not the chosen one plus more) makes the verdict \"A or B\"; nothing accepted = no missing physics \
          claimed",
-        r.min_delta_bic, r.min_heldout_gain, r.noise_sigmas, r.noise_sigmas, problem.options.pair_pool, r.min_delta_bic
+        r.min_delta_bic,
+        r.min_heldout_gain,
+        r.max_chi2_per_feature,
+        r.noise_sigmas,
+        r.noise_sigmas,
+        problem.options.pair_pool,
+        r.min_delta_bic
     )
 }
 
@@ -172,6 +182,7 @@ pub fn verdict(
     discriminating: Option<&str>,
     ranked: &[ModelScore],
     checks: &[DirectionCheck],
+    rule: &AcceptanceRule,
 ) -> String {
     let ho = |s: &ModelScore| s.heldout_rms.map_or("n/a".to_string(), |h| format!("{h:.2}"));
     let mut v = match chosen {
@@ -220,10 +231,17 @@ pub fn verdict(
                     b.label,
                     b.delta_bic,
                     b.heldout_gain.unwrap_or(f64::NAN),
-                    if b.implausible.is_empty() {
-                        String::new()
-                    } else {
+                    if !b.implausible.is_empty() {
                         format!(", not an explanation: {}", b.implausible.join("; "))
+                    } else if b.chi2 / b.n_features.max(1) as f64 > rule.max_chi2_per_feature {
+                        format!(
+                            ", not an explanation: it leaves χ²/n = {:.1} (above {}), so something else is missing as \
+                             well",
+                            b.chi2 / b.n_features.max(1) as f64,
+                            rule.max_chi2_per_feature
+                        )
+                    } else {
+                        String::new()
                     }
                 )
             });

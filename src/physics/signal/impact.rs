@@ -14,6 +14,8 @@
 //!    constant (amplitude and phase) come from that fit, read at the identified pole.
 //! 5. **Stationary tones** (mains hum, a running machine) are dropped: a tone is there before the hit (a sinusoid fit
 //!    over the pre-trigger) or does not decay over the record while the fitted pole says it should.
+//!    **One mode whose decay is not exponential** (dry friction: a linear envelope), which the fit describes as a
+//!    comb of close poles, is merged back into one mode ([`super::satellites`]).
 //! 6. **Harmonics**: a weaker line at an integer multiple (2…8) of a stronger mode, within the frequency uncertainty,
 //!    is reported as a harmonic (a nonlinearity hint), not as a mode.
 //! 7. Half-power damping, stiffness (thesis Eqs. 36–37), coherence, and the time-domain methods (log decrement,
@@ -460,6 +462,42 @@ pub(crate) fn impact(
             None => kept.push((p, m)),
         }
     }
+    // one mode with a non-exponential decay, fitted as a comb of close poles, is one mode again
+    let merged = super::satellites::merge_nonexponential(&kept.iter().map(|k| k.0).collect::<Vec<_>>());
+    if !merged.is_empty() {
+        let mut drop = vec![false; kept.len()];
+        for g in &merged {
+            out.warnings.push(
+                Warning::new(
+                    WarningCode::NonExponentialDecay,
+                    format!(
+                        "lines at {} Hz are one mode at {:.3} Hz whose free decay is not exponential (no beating; \
+                         {:.0} % of their modal constants turned against their sum): amplitude-dependent damping, \
+                         e.g. dry friction; reported as one mode with its equivalent damping ratio {:.4}",
+                        g.members
+                            .iter()
+                            .map(|&i| format!("{:.1}", kept[i].0.frequency_hz))
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        g.pole.frequency_hz,
+                        100.0 * g.perpendicular_fraction,
+                        g.pole.damping_ratio
+                    ),
+                )
+                .with_channel(&response_ch.name)
+                .with_value(g.pole.frequency_hz),
+            );
+            kept[g.members[0]].0 = g.pole;
+            for &i in &g.members[1..] {
+                drop[i] = true;
+            }
+        }
+        let mut i = 0;
+        kept.retain(|_| {
+            i += 1;
+            !drop[i - 1]
+        });
+    }
     // harmonics: weaker lines at integer multiples of a stronger mode
     let level = |p: &super::modal_id::FittedPole| p.modal_constant.norm() / (2.0 * p.damping_ratio);
     let mut is_harmonic = vec![None; kept.len()];
@@ -608,8 +646,12 @@ pub(crate) fn impact(
         // The windows of the time-domain envelope are trusted only where that envelope reproduces the H1 fit's
         // damping on the whole decay (within 25 %): a decay of a few dozen samples, or a mode the band filter cannot
         // isolate, gives windows that describe the filter, not the structure.
+        // A mode merged from a comb is non-exponential by that finding: its envelope's exponential fit is only
+        // asked to be within a factor of two of the equivalent ratio (the windows are the evidence of the shape).
         let fit_zeta = m.damping.modal_fit.as_ref().map(|d| d.damping_ratio);
+        let non_exponential = merged.iter().any(|g| g.pole.frequency_hz == m.frequency_hz.value);
         let agrees = match (fit_zeta, m.damping.hilbert_envelope.as_ref()) {
+            (Some(z), Some(h)) if non_exponential => h.valid && (h.damping_ratio / z).ln().abs() <= 2f64.ln(),
             (Some(z), Some(h)) => h.valid && (h.damping_ratio / z - 1.0).abs() <= 0.25,
             _ => false,
         };

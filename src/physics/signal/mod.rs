@@ -23,6 +23,7 @@ pub mod outputs;
 pub mod preprocess;
 pub mod rational_fit;
 pub mod resample;
+pub mod satellites;
 pub mod spectrum;
 pub mod stats;
 pub mod stiffness;

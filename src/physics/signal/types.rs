@@ -393,6 +393,8 @@ pub enum WarningCode {
     ChatterDetected,
     /// A spectral peak whose envelope does not decay: a stationary tone, not a mode.
     StationaryTone,
+    /// Close lines that are one mode whose decay is not exponential (e.g. dry friction), merged into one.
+    NonExponentialDecay,
 }
 
 /// A warning attached to an analysis result.

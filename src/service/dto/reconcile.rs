@@ -203,6 +203,8 @@ pub struct ReconcileOptionsDoc {
     pub min_delta_bic: Option<f64>,
     pub min_heldout_gain: Option<f64>,
     pub noise_sigmas: Option<f64>,
+    /// An explanation must leave χ²/n at most this (default 100).
+    pub max_chi2_per_feature: Option<f64>,
     pub try_pairs: Option<bool>,
     pub pair_pool: Option<usize>,
     pub cavity: Option<CavityDoc>,
@@ -319,6 +321,7 @@ fn options_of(doc: Option<&ReconcileOptionsDoc>) -> Result<(ReconcileOptions, An
     set(&mut rule.min_delta_bic, d.min_delta_bic);
     set(&mut rule.min_heldout_gain, d.min_heldout_gain);
     set(&mut rule.noise_sigmas, d.noise_sigmas);
+    set(&mut rule.max_chi2_per_feature, d.max_chi2_per_feature);
     o.acceptance = rule;
     if let Some(b) = d.try_pairs {
         o.try_pairs = b;
