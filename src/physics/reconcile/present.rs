@@ -170,13 +170,18 @@ fn make_plots(
             let w = 2.0 * std::f64::consts::PI * mm.frequency_hz;
             for win in &mm.windows {
                 let xd = win.amplitude_si / w.powi(m.response_order);
+                let j = fa.fit.matching[r][0];
+                // a modal-force friction is a decrement only at one mode of one overhang
+                let added = friction.map_or(0.0, |fr| {
+                    fr.for_mode(pa[r].sensor_shape[j], 2.0 * std::f64::consts::PI * pa[r].frequency_hz[j]).at(xd)
+                });
                 dpts.push(DampingPoint {
                     record: problem.records[r].name.clone(),
                     displacement_m: xd,
                     measured: win.damping_ratio,
                     sigma: win.std,
                     baseline: pb[r].damping[fb.fit.matching[r][0]],
-                    after: pa[r].damping[fa.fit.matching[r][0]] + friction.map_or(0.0, |fr| fr.at(xd)),
+                    after: pa[r].damping[j] + added,
                 });
             }
         }

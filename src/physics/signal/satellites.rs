@@ -117,7 +117,8 @@ fn merged_pole(poles: &[&FittedPole]) -> FittedPole {
     let wd = w * (1.0 - zeta * zeta).sqrt();
     FittedPole {
         frequency_hz: f_best,
-        // the comb's spread is the honest uncertainty of where its one line sits
+        // at least a quarter of the standard deviation of a uniform spread over the comb: where one line of a comb
+        // sits is less certain than any one member's fit says
         frequency_std_hz: poles.iter().map(|p| p.frequency_std_hz).fold(0.0, f64::max).max(span / 12f64.sqrt() / 4.0),
         damping_ratio: zeta,
         damping_std: zeta * (strongest.damping_std / strongest.damping_ratio).max(rel_std),
