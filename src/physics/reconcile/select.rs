@@ -4,14 +4,15 @@
 //! **Acceptance** ([`super::problem::AcceptanceRule`]): a candidate is accepted when BIC(reference) − BIC(candidate) >
 //! `min_delta_bic` (10) **and** held-out RMS(reference) / held-out RMS(candidate) > `min_heldout_gain` (3) **and** it
 //! fits (χ²/n ≤ `max_chi2_per_feature`, 100: a model that still misses by 10σ on average has not explained the
-//! mismatch, however much it lowered it) **and** its fitted values are physically plausible ([`Candidate::implausible`]: no parameter pinned to a search bound, no bore
-//! over 60 % of the diameter, no base mass over 100 bars, …). The reference is the calibrated baseline (for a pair,
+//! mismatch, however much it lowered it) **and** its fitted values are physically plausible
+//! ([`Candidate::implausible`]: no parameter pinned to a search bound, no bore over 60 % of the diameter, no base
+//! mass over 100 bars, …). The reference is the calibrated baseline (for a pair,
 //! the best accepted single it extends, else the baseline). Of the accepted the lowest BIC wins; pairs are tried when
 //! the best single does not reach noise. Nothing accepted = no missing physics claimed.
 //!
 //! **Ambiguity**: another fitted model B is an equally good explanation of the chosen A when B is plausible, explains
-//! something (BIC(baseline) − BIC(B) > `min_delta_bic`), fits (χ²/n ≤ `max_chi2_per_feature`), its candidates are not A's plus more (a refinement of A is
-//! not an alternative to it), and BIC(B) − BIC(A) < `min_delta_bic` (10: "strong" evidence on the Kass–Raftery scale
+//! something (BIC(baseline) − BIC(B) > `min_delta_bic`), fits (χ²/n ≤ `max_chi2_per_feature`), its candidates are
+//! not A's plus more (a refinement of A is not an alternative to it), and BIC(B) − BIC(A) < `min_delta_bic` (10: "strong" evidence on the Kass–Raftery scale
 //! is what it takes to prefer one over the other). B need not pass the held-out test itself: when the data cannot
 //! prefer A to B, A's held-out success does not make B wrong, and naming A alone would claim more than the data say.
 //! The verdict then says "A or B" and names the measurement that would tell them apart ([`super::discriminate`]).

@@ -492,11 +492,7 @@ pub(crate) fn impact(
                 drop[i] = true;
             }
         }
-        let mut i = 0;
-        kept.retain(|_| {
-            i += 1;
-            !drop[i - 1]
-        });
+        kept = kept.into_iter().zip(drop).filter(|(_, d)| !d).map(|(k, _)| k).collect();
     }
     // harmonics: weaker lines at integer multiples of a stronger mode
     let level = |p: &super::modal_id::FittedPole| p.modal_constant.norm() / (2.0 * p.damping_ratio);

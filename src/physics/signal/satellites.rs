@@ -13,8 +13,8 @@
 //! 2. *Not collinear.* The modal constant of a real normal mode is real once the declared chain is divided out, and
 //!    two genuine modes seen through the same (even undeclared) chain are rotated alike, so their constants lie on
 //!    one line through the origin. A comb's members are turned against their sum: the fraction of Σ|r_k| that is
-//!    perpendicular to `S = Σ r_k` exceeds [`PERPENDICULAR_MIN`] and is significant (Σ (perp_k/σ_k)² > [`CHI2_MIN`], σ_k the
-//!    member's |r| uncertainty).
+//!    perpendicular to `S = Σ r_k` exceeds [`PERPENDICULAR_MIN`] and is significant (Σ (perp_k/σ_k)² >
+//!    [`CHI2_MIN`], σ_k the member's |r| uncertainty).
 //!
 //! The merged mode has the modal constant `S`, the frequency of the group's receptance peak, and the damping ratio
 //! of one mode with that constant and that peak (`ζ = |S| / (2 ω² |H(ω)|)`: the equivalent viscous damping that sets
@@ -22,9 +22,7 @@
 
 use rustfft::num_complex::Complex64;
 
-use super::rational_fit::FittedPole;
-
-const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+use super::rational_fit::{FittedPole, TWO_PI};
 /// Largest rise of the envelope above its running minimum that still counts as one decay.
 pub const RISE_MAX: f64 = 1.5;
 /// Fraction of the envelope's maximum below which its shape is not judged (the comb's tail rings at a low level).
@@ -46,10 +44,15 @@ pub struct MergedMode {
     pub envelope_rise: f64,
 }
 
+/// Lowest and highest frequency of a group [Hz].
+fn frequency_span(poles: &[&FittedPole]) -> (f64, f64) {
+    let f_lo = poles.iter().map(|p| p.frequency_hz).fold(f64::INFINITY, f64::min);
+    (f_lo, poles.iter().map(|p| p.frequency_hz).fold(0.0, f64::max))
+}
+
 /// Largest ratio of the analytic envelope to its running minimum while above the floor.
 fn envelope_rise(poles: &[&FittedPole]) -> f64 {
-    let f_lo = poles.iter().map(|p| p.frequency_hz).fold(f64::INFINITY, f64::min);
-    let f_hi = poles.iter().map(|p| p.frequency_hz).fold(0.0, f64::max);
+    let (f_lo, f_hi) = frequency_span(poles);
     let slowest = poles.iter().map(|p| -p.lambda().re).fold(f64::INFINITY, f64::min).max(1e-9);
     let t_end = 6.0 / slowest;
     let dt = (1.0 / (16.0 * (f_hi - f_lo).max(1e-9))).min(t_end / 64.0);
@@ -94,8 +97,7 @@ fn perpendicular(poles: &[&FittedPole]) -> (f64, f64) {
 
 /// The merged pole of a group: constant S, frequency of the group's receptance peak, the equivalent damping there.
 fn merged_pole(poles: &[&FittedPole]) -> FittedPole {
-    let f_lo = poles.iter().map(|p| p.frequency_hz).fold(f64::INFINITY, f64::min);
-    let f_hi = poles.iter().map(|p| p.frequency_hz).fold(0.0, f64::max);
+    let (f_lo, f_hi) = frequency_span(poles);
     let at = |f: f64| poles.iter().map(|p| p.receptance(f)).sum::<Complex64>().norm();
     let span = (f_hi - f_lo).max(1e-9);
     let (mut f_best, mut h_best) = (f_lo, at(f_lo));
