@@ -1,6 +1,9 @@
 //! The L/D = 7 thesis map (8 gap × 10 force cells) as a job over REST: it shows progress, and a server restart
 //! midway keeps every finished cell — none is computed again (same finish time, one attempt), the rest complete.
 //! Simulation lengths are test-sized (the layout, queue and resume are under test, not the converged RMS).
+//!
+//! A test binary of its own (not a module of `tests/integration/`): it counts computed cells on the process-global
+//! metrics recorder, which the other tests' map jobs would add to if they shared the process.
 
 mod common;
 

@@ -18,7 +18,7 @@
 //!
 //! Units: dataset 58 does not carry a unit system (dataset 164 does); SI is assumed.
 //! The reader is checked against files written by pyuff (`tests/data/uff/`,
-//! `tests/uff_pyuff.rs`). The header's byte count of 58b is not trusted (see the reader).
+//! `tests/integration/uff_pyuff.rs`). The header's byte count of 58b is not trusted (see the reader).
 
 use rustfft::num_complex::Complex64;
 

@@ -1,7 +1,7 @@
 //! Writers of UFF dataset 58 (ASCII, double precision) and 58b (binary, little-endian
 //! doubles), reproducing pyuff's fixed-width layout so files written here are read by pyuff
 //! and by the reader in `uff.rs` (checked byte for byte against pyuff's own files in
-//! `tests/uff_pyuff.rs`). Hand-written for the same reason as the reader.
+//! `tests/integration/uff_pyuff.rs`). Hand-written for the same reason as the reader.
 
 use super::FormatError;
 use super::uff::{Uff58, UffValues};

@@ -3,7 +3,7 @@
 //! [`router`] registers every documented route once, for both axum and the document, so they cannot diverge.
 //! Request examples come from `examples/` (the thesis job files), so the document shows real jobs and
 //! schemathesis starts from valid ones. `openapi/openapi.json` in the repository is this document; the test
-//! `tests/openapi.rs` fails when they differ, and `cargo run -- openapi > openapi/openapi.json` regenerates it.
+//! `tests/integration/http_api.rs` (`committed_openapi`) fails when they differ, and `cargo run -- openapi > openapi/openapi.json` regenerates it.
 //!
 //! Adding a job kind needs nothing here unless you want its example shown: add its file to [`EXAMPLES`].
 

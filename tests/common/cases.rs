@@ -1,5 +1,5 @@
-//! Integration test cases written once and run against each backend: `tests/http_api.rs` instantiates them on
-//! SQLite, `tests/pg.rs` on PostgreSQL (with `backend_cases!`).
+//! Integration test cases written once and run against each backend: `tests/integration/http_api.rs` instantiates
+//! them on SQLite, `tests/pg.rs` on PostgreSQL (with `backend_cases!`).
 
 use std::time::Duration;
 

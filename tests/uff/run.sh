@@ -18,4 +18,4 @@ if [[ ! -x "$venv/bin/python" ]]; then
 fi
 "$venv/bin/pip" install --quiet pyuff
 "$venv/bin/python" "$here/make_fixtures.py" "$out"
-BORESIM_UFF_FIXTURES="$out" cargo test --manifest-path "$crate/Cargo.toml" --test uff_pyuff -- --nocapture
+BORESIM_UFF_FIXTURES="$out" cargo test --manifest-path "$crate/Cargo.toml" --test integration uff_pyuff:: -- --nocapture

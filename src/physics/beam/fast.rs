@@ -40,14 +40,14 @@ pub(crate) const MAX_MEMBER_WAVE: f64 = 4.0;
 /// without foundation (k = 0) is always in it.
 pub(crate) const VERIFIED_FOUNDATION: std::ops::RangeInclusive<f64> = 1.0e8..=1.0e15;
 /// Above this modulus [N/m²] the *general* path loses accuracy (1e-9 … 1.6e-7 in frequency against a 40-digit
-/// transfer-matrix reference, where the fast path stays within ~1e-14): `tests/modal_fast.rs` compares the two there
+/// transfer-matrix reference, where the fast path stays within ~1e-14): `tests/integration/modal_fast.rs` compares the two there
 /// at the general path's own accuracy instead of 1e-9.
 pub const GENERAL_PATH_STIFF_LIMIT: f64 = 2.0e11;
 /// Shortest stretch [m] between span boundaries, attachments and ends in that class.
 pub(crate) const VERIFIED_MIN_STRETCH_M: f64 = 2.0e-3;
 
 /// Whether `model` lies in the class where the fast path is verified to reproduce the general path (1e-9 in
-/// frequency, 1e-7 in shape; `tests/modal_fast.rs`): both ends free (the bar held by its foundations and springs,
+/// frequency, 1e-7 in shape; `tests/integration/modal_fast.rs`): both ends free (the bar held by its foundations and springs,
 /// as every Winkler-clamped boring bar is), every foundation in [`VERIFIED_FOUNDATION`] or zero, every stretch ≥
 /// [`VERIFIED_MIN_STRETCH_M`]. Production sends everything else to the general path.
 ///

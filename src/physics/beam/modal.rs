@@ -8,7 +8,7 @@
 //!   [`super::fast`] — one closed-form member per uniform stretch ([`super::member`]), the Wittrick–Williams count
 //!   with an analytic J0, per mode a few counts to isolate the root and Brent's method on det K inside the isolating
 //!   bracket, exact shapes from the small nodal system. Identical to the general path to 1e-9 in frequency
-//!   (`tests/modal_fast.rs`, 1 000 seeded random bars) and far cheaper.
+//!   (`tests/integration/modal_fast.rs`, 1 000 seeded random bars) and far cheaper.
 //! * Everything else (Timoshenko, rigid clamps, softer or stiffer foundations, millimetre stretches, any numerical failure
 //!   of the fast path): the general path below on [`super::dsm`]'s short matrix-exponential pieces, unchanged, the
 //!   reference ([`ModalSolution::solve_general`]).

@@ -16,7 +16,7 @@
 //! 6. [`report`], [`present`], [`plots`] — *report*: ranked candidates, verdict, before/after, SVG plots.
 //!
 //! The independent corpus generators that prove the method on concealed effects live outside the shipped library,
-//! in `tests/support/truth/` (development corpus) and `tests/blind/` (the blind exam).
+//! in `tests/corpora/support/truth/` (development corpus) and `tests/corpora/blind/` (the blind exam).
 //!
 //! Pure numerics: no I/O, no serde, no async. Deterministic: parallel work is collected in index order and every
 //! random number comes from a seeded generator.

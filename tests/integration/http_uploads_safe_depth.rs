@@ -2,7 +2,7 @@
 //! bad recordings answered with 422 naming the field, and `POST /v1/safe-depth` (immediate, 202 + job link for an
 //! uncached damper, cached answer once the sweep succeeded, 422 for bad cutting data).
 
-mod common;
+use crate::common;
 
 use std::time::Instant;
 

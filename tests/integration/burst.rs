@@ -2,7 +2,7 @@
 //! answered 202 or 429 (nothing else: no 5xx, no timeouts), every 202 job finishes, and the store holds exactly
 //! the accepted jobs — none lost, none duplicated.
 
-mod common;
+use crate::common;
 
 use std::collections::HashSet;
 

@@ -3,7 +3,8 @@
 //! cases here (problem documents, the bad-input table, OpenAPI, auth, limits, synchronous modal) are the same
 //! whatever the database.
 
-mod common;
+use crate::common;
+use crate::{backend_cases, with_shared_cases};
 
 use common::{Backend, TestDb, TestServer, example, local_result, modal_job};
 use serde_json::{Value, json};

@@ -1,10 +1,10 @@
 //! Durability: the server **process** is killed with SIGKILL while jobs are running, restarted on the same
 //! SQLite file, and every job accepted with 202 reaches `succeeded` with the same result as an uninterrupted run
-//! (the library's `jobs::run`, which is what an uninterrupted server computes — `tests/http_api.rs` checks that).
+//! (the library's `jobs::run`, which is what an uninterrupted server computes — `tests/integration/http_api.rs` checks that).
 //! The first job is a split frequency sweep: parts finished before the kill are kept (the restarted server's
 //! count of done parts never goes back) and the merged result equals the uninterrupted one exactly.
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};

@@ -1,7 +1,7 @@
 //! One table of bad recordings: each must give an error or a warning that names the
 //! problem. The table prints every message (run with `--nocapture`) so they can be reviewed.
 
-mod common;
+use crate::common;
 
 use boresim::formats::csv_reader::{CsvOptions, TimeSpec, read_csv};
 use boresim::formats::cutpro_frf::read_cutpro_frf;

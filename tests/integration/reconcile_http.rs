@@ -3,7 +3,7 @@
 //! `image/svg+xml` by `GET /v1/jobs/{id}/plots/{name}`. The thesis Table 4 document, restricted to the shear
 //! candidate; and the steel cantilever's recording uploaded to `POST /v1/uploads` and referenced by its id.
 
-mod common;
+use crate::common;
 
 use common::{Backend, TestDb, TestServer, local_result, upload_file};
 use serde_json::{Value, json};

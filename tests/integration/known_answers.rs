@@ -9,7 +9,7 @@
 //! of 0.25 Hz; every mode decays through > 3 time constants well above the noise). With the
 //! force channel: H1 within a few % of the exact receptance at the peaks, coherence ≥ 0.99.
 
-mod common;
+use crate::common;
 
 use boresim::physics::signal::{
     AnalysisOptions, Channel, FrfKind, HitRecord, Quantity, Recording, RecordingData, RecordingMeta, TimeSeries,
