@@ -13,7 +13,7 @@
 //! | `SensorMass` | accelerometer mass at the record's sensor position | m [kg] |
 //! | `ClampMouthLand` | non-uniform clamp: a stiffer land of the bushing at the mouth (two segments) | l [m], k_land/k |
 //! | `ClampMouthSpring` | rotational spring at the clamp mouth (Winkler: added; rigid clamp: replaces the rigid rotation) | k_r [N·m/rad] |
-//! | `MachineBaseMode` | the clamp carried by a base mass on a spring (turret/machine mode), coupled substructure | f_b [Hz], m_b [kg], ζ_b |
+//! | `MachineBaseMode` | the clamp carried by a base mass on a spring (turret/machine mode), coupled substructure; a second form also rocks about the mouth | f_b [Hz], m_b [kg], ζ_b (+ f_r [Hz], J_b [kg·m²]) |
 //! | `AmplitudeDependentDamping` | friction: ζ_k = ζ_k0 + γ·X_k, X_k the mode's displacement amplitude at the sensor | γ [1/m] |
 //! | `HollowWithBalls` | the bar is bored (cavity geometry in the options; a second form fits the bore's length) and carries lumped ball masses | d_i [m], (ℓ [m],) fill [-] |
 //! | `SensorResonance` | mounted-accelerometer resonance, gain 1/|1 − r² + 2iζ_s r| on the response | f_s [Hz] |
@@ -191,14 +191,25 @@ pub struct Extension {
     pub mouth_land: Option<(f64, f64)>,
     /// Rotational spring at the mouth [N·m/rad].
     pub mouth_spring_n_m_rad: Option<f64>,
-    /// Base (machine) mode: frequency [Hz], mass [kg], damping ratio.
-    pub base: Option<(f64, f64, f64)>,
+    /// Base (machine) mode under the clamp.
+    pub base: Option<BaseMode>,
     /// Amplitude-dependent (friction) damping and its form.
     pub friction: Option<Friction>,
     /// Cavity inner diameter [m] and ball fill fraction, with the fixed geometry.
     pub cavity: Option<(f64, f64, CavityGeometry)>,
     pub sensor_resonance_hz: Option<f64>,
     pub anti_alias_hz: Option<f64>,
+}
+
+/// The machine base carrying the clamp: translation on a spring (uncoupled frequency [Hz], mass [kg]), the base's
+/// damping ratio and, in the rocking form, rotation about the clamp mouth (uncoupled frequency [Hz], rotary inertia
+/// about the mouth [kg·m²]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseMode {
+    pub frequency_hz: f64,
+    pub mass_kg: f64,
+    pub damping_ratio: f64,
+    pub rocking: Option<(f64, f64)>,
 }
 
 impl Extension {
@@ -477,7 +488,8 @@ impl Candidate {
 
     /// The alternative parametrisations (forms) of this candidate that are fitted in turn, the best kept: friction as
     /// micro-slip (ζ₀ + γX), as dry Coulomb friction with one decrement at the sensor (ζ₀ + c/X) and as dry friction
-    /// of one modal force (c = 2F|Φ(sensor)|/(πω²) per mode and overhang); two bored-bar forms; one form for the others.
+    /// of one modal force (c = 2F|Φ(sensor)|/(πω²) per mode and overhang); two bored-bar forms; the machine base
+    /// translating, or translating and rocking about the mouth; one form for the others.
     pub fn forms(&self, c: &CandidateContext) -> Result<Vec<Vec<ParamDef>>, String> {
         let first = self.parameters(c)?;
         if *self == Candidate::HollowWithBalls {
@@ -498,6 +510,39 @@ impl Candidate {
                 },
             );
             return Ok(vec![first, free]);
+        }
+        if *self == Candidate::MachineBaseMode {
+            // a housing on a compliant mounting also rocks about the mouth: a second form adds the rotation (its
+            // frequency and rotary inertia; rigid rocking, the null, is the translation-only form)
+            let (lo, f_max) = (0.2 * c.measured_min_hz, c.measured_max_hz);
+            let hi = 30.0 * f_max;
+            let j = c.bar_mass_max_kg * c.diameter_m * c.diameter_m;
+            let mut rocking = first.clone();
+            rocking.insert(
+                2,
+                ParamDef {
+                    name: "rocking_frequency_hz",
+                    unit: "Hz",
+                    min: lo,
+                    max: hi,
+                    scale: Scale::Log,
+                    starts: log_starts(c.measured_min_hz, 3.0 * f_max, 3),
+                    null: hi,
+                },
+            );
+            rocking.insert(
+                3,
+                ParamDef {
+                    name: "rocking_inertia_kg_m2",
+                    unit: "kg*m^2",
+                    min: 1e-3 * j,
+                    max: 1e3 * j,
+                    scale: Scale::Log,
+                    starts: vec![0.1 * j, 1.0 * j],
+                    null: 1.0 * j,
+                },
+            );
+            return Ok(vec![first, rocking]);
         }
         if *self != Candidate::AmplitudeDependentDamping {
             return Ok(vec![first]);
@@ -541,7 +586,13 @@ impl Candidate {
             Candidate::ClampMouthLand => ext.mouth_land = Some((v(0), v(1))),
             Candidate::ClampMouthSpring => ext.mouth_spring_n_m_rad = Some(v(0)),
             Candidate::MachineBaseMode => {
-                ext.base = Some((v(0), v(1), if values.len() > 2 { v(2) } else { 0.02 }));
+                let named = |n: &str| params.iter().position(|p| p.name == n).map(v);
+                ext.base = Some(BaseMode {
+                    frequency_hz: v(0),
+                    mass_kg: v(1),
+                    damping_ratio: named("damping_ratio").unwrap_or(0.02),
+                    rocking: named("rocking_frequency_hz").zip(named("rocking_inertia_kg_m2")),
+                });
             }
             Candidate::AmplitudeDependentDamping => {
                 ext.friction = Some(match form {
@@ -623,12 +674,22 @@ impl Candidate {
                 v(1)
             ),
             Candidate::ClampMouthSpring => format!("a rotational spring of {:.3e} N·m/rad at the clamp mouth", v(0)),
-            Candidate::MachineBaseMode => format!(
-                "the clamp sits on a machine mode: base mass {:.3} kg on a spring, uncoupled frequency {:.1} Hz{}",
-                v(1),
-                v(0),
-                if values.len() > 2 { format!(", damping {:.4}", v(2)) } else { String::new() }
-            ),
+            Candidate::MachineBaseMode => {
+                let named = |n: &str| params.iter().position(|p| p.name == n).map(v);
+                format!(
+                    "the clamp sits on a machine mode: base mass {:.3} kg on a spring, uncoupled frequency {:.1} Hz{}{}",
+                    v(1),
+                    v(0),
+                    match named("rocking_frequency_hz").zip(named("rocking_inertia_kg_m2")) {
+                        Some((f, j)) => format!(
+                            ", rocking about the clamp mouth with {j:.3e} kg·m² on a rocking spring (uncoupled \
+                             {f:.1} Hz)"
+                        ),
+                        None => String::new(),
+                    },
+                    named("damping_ratio").map_or(String::new(), |z| format!(", damping {z:.4}"))
+                )
+            }
             Candidate::AmplitudeDependentDamping => {
                 if form == Some("coulomb_modal_force_n_per_sqrt_kg") {
                     format!(

@@ -20,9 +20,9 @@ use nalgebra::Complex;
 use super::ReconcileError;
 use super::candidates::{Candidate, Extension, Friction, ParamDef};
 use super::chain::{chain_gain, chain_response};
-use super::coupling::{coupled_modes, participation};
+use super::coupling::{BaseMotion, Participation, coupled_modes, participation};
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
-use super::matching::{Matching, match_modes_costed};
+use super::matching::{Matching, match_modes_masked, pool_modes};
 use super::problem::{
     Baseline, BaselineParameter, DampingModel, ReconcileOptions, RecordInput, Scale, UncertainParameter,
 };
@@ -125,13 +125,17 @@ impl Layout {
     }
 }
 
+/// Measured modes of records of one configuration closer than this many combined standard deviations are one mode
+/// of the pooled matching ([`Evaluator::matching`]).
+const POOL_SIGMAS: f64 = 3.0;
+
 /// Modes of the bar of one record (fixed base), as the cache keeps them.
 #[derive(Debug, Clone, PartialEq)]
 struct BarModes {
     omega_rad_s: Vec<f64>,
     phi_sensor: Vec<f64>,
     phi_impact: Vec<f64>,
-    gamma: Option<(Vec<f64>, f64)>,
+    gamma: Option<Participation>,
 }
 
 /// Predicted modes of one record.
@@ -216,14 +220,37 @@ impl PredictedModes {
     }
 
     /// Measured → model assignment over the entries the matching may use (modes, and aliases that could be seen).
-    /// An unexplained-line slot costs its own cost on top of an alias's.
+    /// An unexplained-line slot costs its own cost on top of an alias's; a masked mode costs nothing when skipped.
     fn matching_of(&self, measured_hz: &[f64]) -> Vec<usize> {
         let usable: Vec<usize> =
             (0..self.frequency_hz.len()).filter(|&j| self.visible.get(j).copied().unwrap_or(true)).collect();
         let hz: Vec<f64> = usable.iter().map(|&j| self.frequency_hz[j]).collect();
         let opt: Vec<bool> = usable.iter().map(|&j| self.alias[j]).collect();
         let extra: Vec<f64> = usable.iter().map(|&j| self.ghost.get(j).copied().flatten().unwrap_or(0.0)).collect();
-        match_modes_costed(measured_hz, &hz, &opt, &extra).into_iter().map(|j| usable[j]).collect()
+        let masked = self.masked();
+        let free: Vec<bool> = usable.iter().map(|&j| masked.get(j).copied().unwrap_or(false)).collect();
+        match_modes_masked(measured_hz, &hz, &opt, &extra, &free).into_iter().map(|j| usable[j]).collect()
+    }
+
+    /// Per entry: a mode (not an alias or a line) whose own receptance peak |A_k|/(2ζ_k ω_k²) is below the other
+    /// modes' summed receptance at its frequency — under a stronger neighbour's skirt, it cannot show as a peak of its
+    /// own in any record, so a record that shows no peak there says nothing against the model.
+    fn masked(&self) -> Vec<bool> {
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let modes: Vec<usize> = (0..self.frequency_hz.len()).filter(|&j| !self.alias[j]).collect();
+        let term = |l: usize, w: f64| {
+            let wl = two_pi * self.frequency_hz[l];
+            let a = Complex::from_polar(self.modal_constant[l] * self.chain_gain[l], self.chain_phase[l]);
+            a / Complex::new(wl * wl - w * w, 2.0 * self.damping[l] * wl * w)
+        };
+        let mut out = vec![false; self.frequency_hz.len()];
+        for &k in &modes {
+            let w = two_pi * self.frequency_hz[k];
+            let own = term(k, w).norm();
+            let others: Complex<f64> = modes.iter().filter(|&&l| l != k).map(|&l| term(l, w)).sum();
+            out[k] = own.is_finite() && others.norm() > own;
+        }
+        out
     }
 }
 
@@ -442,7 +469,7 @@ impl<'a> Evaluator<'a> {
             let n = sol.modes().len();
             let phi_sensor = (0..n).map(|k| sol.phi(k, zs)).collect::<Result<Vec<_>, _>>().map_err(beam)?;
             let phi_impact = (0..n).map(|k| sol.phi(k, zi)).collect::<Result<Vec<_>, _>>().map_err(beam)?;
-            let gamma = if with_gamma { Some(participation(&sol)?) } else { None };
+            let gamma = if with_gamma { Some(participation(&sol, bar.clamp_length_m(), zs, zi)?) } else { None };
             out.push(Some(BarModes {
                 omega_rad_s: sol.modes().iter().map(|m| m.omega_rad_s).collect(),
                 phi_sensor,
@@ -479,8 +506,11 @@ impl<'a> Evaluator<'a> {
             let n = b.omega_rad_s.len();
             let zeta: Vec<f64> = (0..n).map(|k| self.bar_damping(theta, k)).collect();
             let p = match (ext.base, &b.gamma) {
-                (Some((fb, mb, zb)), Some((gamma, mass))) => {
-                    let cm = coupled_modes(&b.omega_rad_s, &b.phi_sensor, &b.phi_impact, gamma, *mass, fb, mb)?;
+                (Some(base), Some(part)) => {
+                    let motion =
+                        BaseMotion { frequency_hz: base.frequency_hz, mass_kg: base.mass_kg, rocking: base.rocking };
+                    let zb = base.damping_ratio;
+                    let cm = coupled_modes(&b.omega_rad_s, &b.phi_sensor, &b.phi_impact, part, &motion)?;
                     let g: Vec<_> = cm.iter().map(|m| chain_response(&ext, m.frequency_hz, self.options)).collect();
                     PredictedModes {
                         frequency_hz: cm.iter().map(|m| m.frequency_hz).collect(),
@@ -535,21 +565,61 @@ impl<'a> Evaluator<'a> {
         Ok(out)
     }
 
-    /// The matching of measured to model modes at `theta`.
+    /// The matching of measured to model modes at `theta`. Records of one configuration whose predictions are the
+    /// same (same overrides, same chain) are matched together: their measured modes are pooled (a mode that several
+    /// hits show, within [`POOL_SIGMAS`] of each other, is one entry) and the pool is matched once, so that a mode one
+    /// hit shows and another misses is the same model mode in both — a record showing fewer modes alone could
+    /// otherwise take a weak model mode the other hits leave unmatched.
     pub fn matching(&self, theta: &[f64]) -> Result<Matching, ReconcileError> {
         let pred = self.predict(theta)?;
-        Ok(self
-            .measured
-            .iter()
-            .zip(&pred)
-            .map(|(m, p)| {
-                let meas: Vec<f64> = m.modes.iter().map(|x| x.frequency_hz).collect();
-                match p {
-                    Some(p) => p.matching_of(&meas),
-                    None => (0..meas.len()).collect(),
-                }
+        let freqs = |r: usize| -> Vec<f64> { self.measured[r].modes.iter().map(|x| x.frequency_hz).collect() };
+        let mut out: Matching = (0..self.measured.len())
+            .map(|r| match &pred[r] {
+                Some(p) => p.matching_of(&freqs(r)),
+                None => (0..freqs(r).len()).collect(),
             })
-            .collect())
+            .collect();
+        let mut done = vec![false; self.measured.len()];
+        for r in 0..self.measured.len() {
+            let Some(p) = &pred[r] else { continue };
+            if done[r] {
+                continue;
+            }
+            let group: Vec<usize> = (r..self.measured.len())
+                .filter(|&q| {
+                    self.config_of[q] == self.config_of[r]
+                        && pred[q]
+                            .as_ref()
+                            .is_some_and(|pq| pq.frequency_hz == p.frequency_hz && pq.visible == p.visible)
+                })
+                .collect();
+            for &q in &group {
+                done[q] = true;
+            }
+            if group.len() < 2 {
+                continue;
+            }
+            let modes: Vec<Vec<(f64, f64)>> = group
+                .iter()
+                .map(|&q| {
+                    let floor = self.options.frequency_floor_rel;
+                    self.measured[q]
+                        .modes
+                        .iter()
+                        .map(|x| (x.frequency_hz, x.frequency_std_hz.hypot(floor * x.frequency_hz)))
+                        .collect()
+                })
+                .collect();
+            let (pool, entries) = pool_modes(&modes, POOL_SIGMAS);
+            let pooled = p.matching_of(&pool);
+            for (&q, e) in group.iter().zip(entries) {
+                // a record with two of its own modes in one entry keeps its own matching
+                if let Some(e) = e {
+                    out[q] = e.iter().map(|&k| pooled[k]).collect();
+                }
+            }
+        }
+        Ok(out)
     }
 
     /// Normalised residuals of the features listed in `which` (indices into the feature set). Under

@@ -1,5 +1,5 @@
 //! The measured → model mode assignment: an order-preserving dynamic programme over ln² frequency ratios, with a
-//! cost for skipping a model mode, optional entries (aliases, chain lines, unexplained-line slots) that cost
+//! cost for skipping a model mode (none for a mode the others' response masks), optional entries (aliases, chain lines, unexplained-line slots) that cost
 //! nothing when left unmatched, and an extra cost per entry. Pure combinatorics on frequency lists; the forward
 //! model ([`super::forward`]) decides which entries exist.
 
@@ -30,16 +30,37 @@ pub fn match_modes_optional(measured_hz: &[f64], model_hz: &[f64], optional: &[b
 
 /// [`match_modes_optional`] with an extra matching cost per model entry (ln² units; missing = 0).
 pub fn match_modes_costed(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
+    match_modes_masked(measured_hz, model_hz, optional, extra, &[])
+}
+
+/// [`match_modes_costed`] where model modes flagged in `masked` (modes whose own peak the others' response covers,
+/// so that no record can show them as a peak of their own) cost nothing when skipped; matched, they cost what a mode
+/// costs.
+pub fn match_modes_masked(
+    measured_hz: &[f64],
+    model_hz: &[f64],
+    optional: &[bool],
+    extra: &[f64],
+    masked: &[bool],
+) -> Vec<usize> {
     let mut order: Vec<usize> = (0..model_hz.len()).collect();
     order.sort_by(|&a, &b| model_hz[a].total_cmp(&model_hz[b]));
     let sorted: Vec<f64> = order.iter().map(|&i| model_hz[i]).collect();
     let opt: Vec<bool> = order.iter().map(|&i| optional.get(i).copied().unwrap_or(false)).collect();
     let ext: Vec<f64> = order.iter().map(|&i| extra.get(i).copied().unwrap_or(0.0)).collect();
-    match_sorted(measured_hz, &sorted, &opt, &ext).into_iter().map(|j| order[j]).collect()
+    let free: Vec<bool> = order.iter().map(|&i| masked.get(i).copied().unwrap_or(false)).collect();
+    match_sorted(measured_hz, &sorted, &opt, &ext, &free).into_iter().map(|j| order[j]).collect()
 }
 
-fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra: &[f64]) -> Vec<usize> {
-    let skip = |j: usize| if optional.get(j).copied().unwrap_or(false) { 0.0 } else { SKIP_COST };
+fn match_sorted(
+    measured_hz: &[f64],
+    model_hz: &[f64],
+    optional: &[bool],
+    extra: &[f64],
+    masked: &[bool],
+) -> Vec<usize> {
+    let flag = |v: &[bool], j: usize| v.get(j).copied().unwrap_or(false);
+    let skip = |j: usize| if flag(optional, j) || flag(masked, j) { 0.0 } else { SKIP_COST };
     let skips = |a: usize, b: usize| (a..b).map(skip).sum::<f64>();
     let (n, m) = (measured_hz.len(), model_hz.len());
     if n == 0 {
@@ -94,6 +115,36 @@ fn match_sorted(measured_hz: &[f64], model_hz: &[f64], optional: &[bool], extra:
     out
 }
 
+/// Pools the measured modes of records that see the same modes (hits of one configuration): every record's modes as
+/// `(frequency [Hz], standard deviation [Hz])`, ascending. Returns the pooled frequencies (ascending: a mode of one
+/// record closer than `sigmas` combined standard deviations to the previous pooled mode joins it) and, per record,
+/// the pool entry of each of its modes — or `None` for a record two of whose own modes fell into one entry.
+pub fn pool_modes(records: &[Vec<(f64, f64)>], sigmas: f64) -> (Vec<f64>, Vec<Option<Vec<usize>>>) {
+    let mut all: Vec<(f64, f64, usize, usize)> = Vec::new();
+    for (q, modes) in records.iter().enumerate() {
+        all.extend(modes.iter().enumerate().map(|(i, &(f, s))| (f, s, q, i)));
+    }
+    all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+    let mut pool: Vec<f64> = Vec::new();
+    let mut entries: Vec<Vec<usize>> = records.iter().map(|m| vec![usize::MAX; m.len()]).collect();
+    let mut last: Option<(f64, f64)> = None;
+    for &(f, s, q, i) in &all {
+        if !last.is_some_and(|(lf, ls)| (f - lf).abs() <= sigmas * s.hypot(ls)) {
+            pool.push(f);
+        }
+        last = Some((f, s));
+        entries[q][i] = pool.len() - 1;
+    }
+    let entries = entries
+        .into_iter()
+        .map(|e| {
+            let distinct = e.windows(2).all(|w| w[0] < w[1]);
+            distinct.then_some(e)
+        })
+        .collect();
+    (pool, entries)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -121,5 +172,30 @@ mod tests {
         // with 900 Hz instead of 950 Hz the two would tie at 0.511 by the definition of SKIP_COST)
         assert_eq!(match_modes(&[1000.0], &[300.0, 600.0, 950.0, 1000.0]), vec![2]);
         assert_eq!(match_modes(&[1000.0], &[300.0, 650.0, 950.0, 1000.0]), vec![1]);
+    }
+
+    #[test]
+    fn pooled_hits_share_their_modes() {
+        // hit 1 shows 716.9 and 1632.7 Hz, hit 2 only 717.0 Hz: one pool of two modes, hit 2's mode is hit 1's first
+        let (pool, entries) = pool_modes(&[vec![(716.9, 0.25), (1632.7, 0.64)], vec![(717.0, 0.42)]], 3.0);
+        assert_eq!(pool, vec![716.9, 1632.7]);
+        assert_eq!(entries, vec![Some(vec![0, 1]), Some(vec![0])]);
+        // 5σ apart they are two modes; a record with two modes inside one entry keeps its own matching
+        let (pool, entries) = pool_modes(&[vec![(700.0, 0.1)], vec![(700.5, 0.1)]], 3.0);
+        assert_eq!((pool.len(), entries), (2, vec![Some(vec![0]), Some(vec![1])]));
+        let (_, entries) = pool_modes(&[vec![(700.0, 0.5), (700.6, 0.5)], vec![(700.3, 0.5)]], 3.0);
+        assert_eq!(entries[0], None);
+    }
+
+    #[test]
+    fn a_masked_mode_is_skipped_for_free_and_matched_at_no_extra_cost() {
+        // model: a weak mode at 647 Hz under the skirt of a strong one at 710 Hz; measured: one peak at 717 Hz. As a
+        // mode that should show, skipping 647 Hz costs more (0.25) than matching it 10 % off (0.0106); masked, the
+        // peak goes to 710 Hz
+        let model = [646.7, 710.1, 1635.5];
+        assert_eq!(match_modes(&[717.0], &model), vec![0]);
+        assert_eq!(match_modes_masked(&[717.0], &model, &[], &[], &[true, false, false]), vec![1]);
+        // a measured peak right at the masked mode still takes it (no alias cost: it is a mode)
+        assert_eq!(match_modes_masked(&[647.0, 712.0], &model, &[], &[], &[true, false, false]), vec![0, 1]);
     }
 }

@@ -277,11 +277,16 @@ fn fit_singles(
         .map(|(i, c, params)| {
             let layout = Layout { baseline: problem.uncertain.clone(), candidates: vec![(*c, (*params).clone())] };
             let lists: Vec<Vec<f64>> = params.iter().map(|p| p.starts.clone()).collect();
-            let mut starts = start_grid(&base.fit.theta, &lists, 12);
+            // a product of more than three start lists (the rocking base form's four or five) thinned to 12 would
+            // leave its last lists at their first value; scanning a start costs one forward evaluation, a fraction
+            // of one Levenberg–Marquardt step, so such forms scan 48 and refine the best three (one refinement from
+            // the best scanned start lands in a neighbouring valley of a 4–5-dimensional cost too often)
+            let cap = if params.len() > 3 { 48 } else { 12 };
+            let mut starts = start_grid(&base.fit.theta, &lists, cap);
             let mut null = base.fit.theta.clone();
             null.extend(params.iter().map(|p| p.null));
             starts.insert(0, null);
-            let r = ctx.fit_model(layout, &starts, true);
+            let r = ctx.fit_model_keep(layout, &starts, true, if params.len() > 3 { 3 } else { 1 });
             let k = done.fetch_add(1, Ordering::SeqCst) + 1;
             progress.report(0.15 + 0.6 * k as f64 / total as f64);
             (*i, *c, r)
