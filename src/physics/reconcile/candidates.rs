@@ -201,15 +201,21 @@ pub struct Extension {
     pub anti_alias_hz: Option<f64>,
 }
 
-/// The machine base carrying the clamp: translation on a spring (uncoupled frequency [Hz], mass [kg]), the base's
-/// damping ratio and, in the rocking form, rotation about the clamp mouth (uncoupled frequency [Hz], rotary inertia
-/// about the mouth [kg·m²]).
+/// The base under the clamp: uncoupled translation frequency f_b [Hz] and mass m_b [kg], and optionally rocking
+/// about the mouth: uncoupled frequency f_r [Hz] and rotary inertia J_b [kg·m²].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BaseMode {
+pub struct BaseMotion {
     pub frequency_hz: f64,
     pub mass_kg: f64,
-    pub damping_ratio: f64,
     pub rocking: Option<(f64, f64)>,
+}
+
+/// The machine base carrying the clamp: its rigid motions (translation, and rocking in the second form) and the
+/// base's damping ratio.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseMode {
+    pub motion: BaseMotion,
+    pub damping_ratio: f64,
 }
 
 impl Extension {
@@ -588,10 +594,12 @@ impl Candidate {
             Candidate::MachineBaseMode => {
                 let named = |n: &str| params.iter().position(|p| p.name == n).map(v);
                 ext.base = Some(BaseMode {
-                    frequency_hz: v(0),
-                    mass_kg: v(1),
+                    motion: BaseMotion {
+                        frequency_hz: v(0),
+                        mass_kg: v(1),
+                        rocking: named("rocking_frequency_hz").zip(named("rocking_inertia_kg_m2")),
+                    },
                     damping_ratio: named("damping_ratio").unwrap_or(0.02),
-                    rocking: named("rocking_frequency_hz").zip(named("rocking_inertia_kg_m2")),
                 });
             }
             Candidate::AmplitudeDependentDamping => {

@@ -24,6 +24,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::ReconcileError;
+use super::candidates::BaseMotion;
 use crate::physics::beam::{Attachment, ModalSolution};
 
 /// Gauss–Legendre 4-point rule on [0, 1].
@@ -108,15 +109,6 @@ pub fn participation(
         }
     }
     Ok(p)
-}
-
-/// The base under the clamp: uncoupled translation frequency f_b [Hz] and mass m_b [kg], and optionally rocking
-/// about the mouth: uncoupled frequency f_r [Hz] and rotary inertia J_b [kg·m²].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BaseMotion {
-    pub frequency_hz: f64,
-    pub mass_kg: f64,
-    pub rocking: Option<(f64, f64)>,
 }
 
 /// One coupled mode.

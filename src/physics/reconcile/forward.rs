@@ -20,7 +20,7 @@ use nalgebra::Complex;
 use super::ReconcileError;
 use super::candidates::{Candidate, Extension, Friction, ParamDef};
 use super::chain::{chain_gain, chain_response};
-use super::coupling::{BaseMotion, Participation, coupled_modes, participation};
+use super::coupling::{Participation, coupled_modes, participation};
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
 use super::matching::{Matching, match_modes_masked, pool_modes};
 use super::problem::{
@@ -507,10 +507,8 @@ impl<'a> Evaluator<'a> {
             let zeta: Vec<f64> = (0..n).map(|k| self.bar_damping(theta, k)).collect();
             let p = match (ext.base, &b.gamma) {
                 (Some(base), Some(part)) => {
-                    let motion =
-                        BaseMotion { frequency_hz: base.frequency_hz, mass_kg: base.mass_kg, rocking: base.rocking };
                     let zb = base.damping_ratio;
-                    let cm = coupled_modes(&b.omega_rad_s, &b.phi_sensor, &b.phi_impact, part, &motion)?;
+                    let cm = coupled_modes(&b.omega_rad_s, &b.phi_sensor, &b.phi_impact, part, &base.motion)?;
                     let g: Vec<_> = cm.iter().map(|m| chain_response(&ext, m.frequency_hz, self.options)).collect();
                     PredictedModes {
                         frequency_hz: cm.iter().map(|m| m.frequency_hz).collect(),
@@ -572,51 +570,47 @@ impl<'a> Evaluator<'a> {
     /// otherwise take a weak model mode the other hits leave unmatched.
     pub fn matching(&self, theta: &[f64]) -> Result<Matching, ReconcileError> {
         let pred = self.predict(theta)?;
-        let freqs = |r: usize| -> Vec<f64> { self.measured[r].modes.iter().map(|x| x.frequency_hz).collect() };
-        let mut out: Matching = (0..self.measured.len())
-            .map(|r| match &pred[r] {
-                Some(p) => p.matching_of(&freqs(r)),
-                None => (0..freqs(r).len()).collect(),
-            })
-            .collect();
+        let mut out: Matching = vec![Vec::new(); self.measured.len()];
         let mut done = vec![false; self.measured.len()];
         for r in 0..self.measured.len() {
-            let Some(p) = &pred[r] else { continue };
             if done[r] {
                 continue;
             }
+            let Some(p) = &pred[r] else {
+                out[r] = (0..self.measured[r].modes.len()).collect();
+                continue;
+            };
             let group: Vec<usize> = (r..self.measured.len())
                 .filter(|&q| {
-                    self.config_of[q] == self.config_of[r]
+                    !done[q]
+                        && self.config_of[q] == self.config_of[r]
                         && pred[q]
                             .as_ref()
                             .is_some_and(|pq| pq.frequency_hz == p.frequency_hz && pq.visible == p.visible)
                 })
                 .collect();
-            for &q in &group {
-                done[q] = true;
-            }
-            if group.len() < 2 {
-                continue;
-            }
+            let floor = self.options.frequency_floor_rel;
             let modes: Vec<Vec<(f64, f64)>> = group
                 .iter()
                 .map(|&q| {
-                    let floor = self.options.frequency_floor_rel;
-                    self.measured[q]
-                        .modes
-                        .iter()
-                        .map(|x| (x.frequency_hz, x.frequency_std_hz.hypot(floor * x.frequency_hz)))
-                        .collect()
+                    let m = &self.measured[q].modes;
+                    m.iter().map(|x| (x.frequency_hz, x.frequency_std_hz.hypot(floor * x.frequency_hz))).collect()
                 })
                 .collect();
-            let (pool, entries) = pool_modes(&modes, POOL_SIGMAS);
-            let pooled = p.matching_of(&pool);
-            for (&q, e) in group.iter().zip(entries) {
-                // a record with two of its own modes in one entry keeps its own matching
-                if let Some(e) = e {
-                    out[q] = e.iter().map(|&k| pooled[k]).collect();
-                }
+            // one record alone: its own matching; several: the pool's (a record with two of its own modes in one
+            // pool entry keeps its own)
+            let (pool, entries) =
+                if group.len() > 1 { pool_modes(&modes, POOL_SIGMAS) } else { (Vec::new(), vec![None]) };
+            let pooled = if group.len() > 1 { p.matching_of(&pool) } else { Vec::new() };
+            for ((&q, e), m) in group.iter().zip(entries).zip(&modes) {
+                done[q] = true;
+                out[q] = match e {
+                    Some(e) => e.iter().map(|&k| pooled[k]).collect(),
+                    None => {
+                        let f: Vec<f64> = m.iter().map(|x| x.0).collect();
+                        pred[q].as_ref().map_or_else(|| (0..f.len()).collect(), |pq| pq.matching_of(&f))
+                    }
+                };
             }
         }
         Ok(out)
