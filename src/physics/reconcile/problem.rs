@@ -190,7 +190,9 @@ pub enum Validation {
 pub struct AcceptanceRule {
     /// BIC(baseline) − BIC(candidate) must exceed this (default 10: "very strong" evidence, Kass & Raftery).
     pub min_delta_bic: f64,
-    /// Held-out RMS error of the baseline over the candidate's must exceed this factor (default 3: the improvement the issue asks a concealed effect to show).
+    /// Held-out RMS error of the baseline over the candidate's must exceed this factor (default 3: the improvement the
+    /// issue asks a concealed effect to show), over all held-out features or over those the candidate moves by more
+    /// than 1σ.
     pub min_heldout_gain: f64,
     /// "Consistent with noise": χ² ≤ dof + this × √(2 dof) and held-out RMS² ≤ 1 + this × √(2 / n_heldout)
     /// (default 3, i.e. about the 0.2 % upper tail).

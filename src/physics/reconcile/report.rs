@@ -38,8 +38,14 @@ pub struct ModelScore {
     pub aicc: f64,
     /// BIC of the reference (baseline, or the single a pair extends) minus this model's.
     pub delta_bic: f64,
-    /// Held-out RMS of the reference over this model's.
+    /// Held-out RMS of the reference over this model's, over all held-out features or over those this model moves by
+    /// more than 1σ against the reference, the larger (`None`: nothing to compare); see
+    /// [`super::select::heldout_gain`].
     pub heldout_gain: Option<f64>,
+    /// How many held-out features the gain is measured on.
+    pub heldout_gain_features: usize,
+    /// The held-out normalised residuals (feature index, residual), for the gains of the models that extend this one.
+    pub heldout_residuals: Vec<(usize, f64)>,
     /// Beats its reference beyond noise by the acceptance rule (and is plausible).
     pub accepted: bool,
     /// Why the fitted values are not a physical explanation (empty: plausible); an implausible model is never

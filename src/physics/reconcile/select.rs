@@ -2,7 +2,9 @@
 //! when another explanation fits about as well (the ambiguity rule), and the verdict in words.
 //!
 //! **Acceptance** ([`super::problem::AcceptanceRule`]): a candidate is accepted when BIC(reference) − BIC(candidate) >
-//! `min_delta_bic` (10) **and** held-out RMS(reference) / held-out RMS(candidate) > `min_heldout_gain` (3) **and** it
+//! `min_delta_bic` (10) **and** held-out RMS(reference) / held-out RMS(candidate) > `min_heldout_gain` (3), over all
+//! held-out features or over those the candidate moves by more than 1σ against the reference ([`heldout_gain`]),
+//! **and** it
 //! fits (χ²/n ≤ `max_chi2_per_feature`, 100: a model that still misses by 10σ on average has not explained the
 //! mismatch, however much it lowered it) **and** its fitted values are physically plausible
 //! ([`Candidate::implausible`]: no parameter pinned to a search bound, no bore over 60 % of the diameter, no base
@@ -52,9 +54,12 @@ pub fn score(
         Some(h) => h * h <= 1.0 + rule.noise_sigmas * (2.0 / fitted.heldout.len() as f64).sqrt(),
         None => true,
     };
-    let versus = |r: &ModelScore| (r.bic - bic, r.heldout_rms.zip(heldout_rms).map(|(a, b)| a / b.max(1e-12)));
-    let (delta_bic, heldout_gain) = reference.map_or((0.0, None), versus);
-    let (delta_bic_vs_baseline, heldout_gain_vs_baseline) = baseline.map_or((0.0, None), versus);
+    let versus = |r: &ModelScore| {
+        let (gain, features) = heldout_gain(&r.heldout_residuals, &fitted.heldout);
+        (r.bic - bic, gain, features)
+    };
+    let (delta_bic, heldout_gain, heldout_gain_features) = reference.map_or((0.0, None, 0), versus);
+    let (delta_bic_vs_baseline, heldout_gain_vs_baseline, _) = baseline.map_or((0.0, None, 0), versus);
     let nb = fitted.layout.baseline.len();
     let mut implausible = Vec::new();
     let mut j = nb;
@@ -105,6 +110,8 @@ pub fn score(
         aicc,
         delta_bic,
         heldout_gain,
+        heldout_gain_features,
+        heldout_residuals: fitted.heldout.clone(),
         accepted,
         implausible,
         delta_bic_vs_baseline,
@@ -114,6 +121,43 @@ pub fn score(
         evaluations: fitted.solves,
     }
 }
+
+/// Held-out gain of a model over its reference and how many held-out features it is measured on: the larger of
+/// RMS(reference) / RMS(model) over all held-out features each scores and over the features the model moves
+/// ([`moved_gain`]). Counted, the features a model does not move dilute its gain by whatever else the reference
+/// misses (a friction model cannot move a frequency); left out, many small improvements below 1σ each would not
+/// count — either way of looking can show the model predicting better, and neither alone is the fuller view.
+pub fn heldout_gain(reference: &[(usize, f64)], model: &[(usize, f64)]) -> (Option<f64>, usize) {
+    let rms = |r: &[(usize, f64)]| (r.iter().map(|(_, x)| x * x).sum::<f64>() / r.len().max(1) as f64).sqrt();
+    let all = (!reference.is_empty() && !model.is_empty()).then(|| rms(reference) / rms(model).max(1e-12));
+    match (all, moved_gain(reference, model)) {
+        (Some(a), (Some(m), n)) if m > a => (Some(m), n),
+        (Some(a), _) => (Some(a), model.len()),
+        (None, moved) => moved,
+    }
+}
+
+/// Held-out gain over the held-out features both score and the model moves by more than [`MOVED_SIGMA`]
+/// (|r − r_ref| > 1), and how many those are; `None` when it moves none. The moved ones are picked by how much the
+/// prediction changes, not by whether it improves, so a model that moves them the wrong way loses.
+pub fn moved_gain(reference: &[(usize, f64)], model: &[(usize, f64)]) -> (Option<f64>, usize) {
+    let by_feature: std::collections::HashMap<usize, f64> = reference.iter().copied().collect();
+    let (mut ref_sq, mut model_sq, mut n) = (0.0, 0.0, 0usize);
+    for (i, r) in model {
+        if let Some(rr) = by_feature.get(i)
+            && (r - rr).abs() > MOVED_SIGMA
+        {
+            ref_sq += rr * rr;
+            model_sq += r * r;
+            n += 1;
+        }
+    }
+    ((n > 0).then(|| (ref_sq / model_sq.max(1e-24)).sqrt()), n)
+}
+
+/// A held-out feature counts for a model's held-out gain when the model moves its prediction by more than this many
+/// standard deviations against the reference.
+pub const MOVED_SIGMA: f64 = 1.0;
 
 /// The other explanations the data cannot tell from `chosen` (the ambiguity rule), best first.
 pub fn alternatives<'a>(
@@ -153,7 +197,7 @@ pub fn rule_text(problem: &ReconcileProblem) -> String {
     let r = &problem.options.acceptance;
     format!(
         "a candidate is accepted when BIC(baseline) − BIC(candidate) > {} and the held-out RMS error falls by more than \
-         {}× against the calibrated baseline, it fits (χ²/n ≤ {}), and its fitted values are physically plausible \
+         {}× against the calibrated baseline (over all held-out features or over those the candidate moves by more than 1σ), it fits (χ²/n ≤ {}), and its fitted values are physically plausible \
          (no parameter on a search bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the \
          lowest BIC of the \
          accepted wins; when it is not consistent with noise (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + \
@@ -276,4 +320,36 @@ pub fn verdict(
         ));
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{heldout_gain, moved_gain};
+
+    #[test]
+    fn the_gain_counts_only_the_features_a_model_moves() {
+        // a damping model: it moves the two slopes (9σ → 1σ, 6σ → 2σ) and none of the frequencies it cannot move
+        // (a 10σ frequency misfit left as it is, and one moved by 0.5σ)
+        let reference = [(0, 10.0), (1, 3.0), (2, 9.0), (3, 6.0)];
+        let model = [(0, 10.0), (1, 2.5), (2, 1.0), (3, 2.0)];
+        let (gain, n) = moved_gain(&reference, &model);
+        assert_eq!(n, 2);
+        assert!((gain.unwrap() - (117.0f64 / 5.0).sqrt()).abs() < 1e-12, "{gain:?}");
+        // over all four the misfit it cannot touch would hide it: √(226/109.25) = 1.44
+        // a model that moves features the wrong way loses on them
+        let worse = [(0, 10.0), (1, 3.0), (2, 12.0), (3, 9.0)];
+        assert!(moved_gain(&reference, &worse).0.unwrap() < 1.0);
+        // nothing moved, or nothing in common: no gain at all
+        assert_eq!(moved_gain(&reference, &reference), (None, 0));
+        assert_eq!(moved_gain(&reference, &[(7, 0.0)]), (None, 0));
+        // the held-out gain is the larger view: here the moved features'
+        assert_eq!(heldout_gain(&reference, &model), moved_gain(&reference, &model));
+        // many small improvements, none beyond 1σ: over all features (√(4/0.16) = 5 on four features)
+        let small = [(0, 0.2), (1, 0.2), (2, 0.2), (3, 0.2)];
+        let ones = [(0, 1.0), (1, 1.0), (2, 1.0), (3, 1.0)];
+        assert_eq!(moved_gain(&ones, &small), (None, 0));
+        let (g, n) = heldout_gain(&ones, &small);
+        assert!((g.unwrap() - 5.0).abs() < 1e-12 && n == 4, "{g:?} {n}");
+        assert_eq!(heldout_gain(&[], &small), (None, 0));
+    }
 }

@@ -4,7 +4,9 @@
 //! Why: viscous (linear) damping gives the same ζ at every amplitude; micro-slip friction in
 //! a clamp dissipates more per cycle at larger amplitude, so ζ *rises with amplitude* during
 //! the decay. The isolated mode's robust window is cut into consecutive, non-overlapping
-//! windows of `cycles_per_window` cycles; each gets a Hilbert-envelope fit (ζ_i) and its mean
+//! windows of `cycles_per_window` cycles — shorter, down to `min_cycles_per_window`, when the
+//! decay is too short for [`TARGET_WINDOWS`] windows of that length (dry friction stops a
+//! decay within a few tens of cycles, and its rising ζ at falling amplitude is the evidence); each gets a Hilbert-envelope fit (ζ_i) and its mean
 //! envelope (A_i, SI unit of the response). An ordinary least-squares line `ζ = ζ_0 + s·A`
 //! is fitted; the slope's t-statistic `s / SE(s)` with `n − 2` degrees of freedom gives a
 //! two-sided p-value, and the dependence is called `significant` when `p < significance_level`
@@ -15,17 +17,23 @@ use super::damping::{ModeDecay, envelope_fit_range};
 use super::error::{SignalError, check_fraction, check_positive};
 use super::stats::{linear_fit, student_t_quantile, student_t_two_sided_p};
 
+/// Number of windows a decay is cut into when it is too short for windows of `cycles_per_window`.
+pub const TARGET_WINDOWS: usize = 8;
+
 /// Options of the amplitude-dependence analysis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AmplitudeDependenceOptions {
+    /// Window length [cycles] when the decay is long enough for [`TARGET_WINDOWS`] of them.
     pub cycles_per_window: f64,
+    /// Shortest window [cycles] a short decay is cut into (two periods: the envelope fit sees the carrier twice).
+    pub min_cycles_per_window: f64,
     pub min_windows: usize,
     pub significance_level: f64,
 }
 
 impl Default for AmplitudeDependenceOptions {
     fn default() -> Self {
-        Self { cycles_per_window: 15.0, min_windows: 4, significance_level: 0.05 }
+        Self { cycles_per_window: 15.0, min_cycles_per_window: 2.0, min_windows: 4, significance_level: 0.05 }
     }
 }
 
@@ -66,9 +74,13 @@ pub fn amplitude_dependent_damping(
 ) -> Result<AmplitudeDependence, SignalError> {
     check_positive("natural_frequency_hz", natural_frequency_hz)?;
     check_positive("cycles_per_window", options.cycles_per_window)?;
+    check_positive("min_cycles_per_window", options.min_cycles_per_window)?;
     check_fraction("significance_level", options.significance_level)?;
     let (a, b) = mode.window;
-    let len = ((options.cycles_per_window / natural_frequency_hz) * mode.sample_rate_hz).ceil() as usize;
+    let span_cycles = (b - a) as f64 / mode.sample_rate_hz * natural_frequency_hz;
+    let cycles = (span_cycles / TARGET_WINDOWS as f64)
+        .clamp(options.min_cycles_per_window.min(options.cycles_per_window), options.cycles_per_window);
+    let len = ((cycles / natural_frequency_hz) * mode.sample_rate_hz).ceil() as usize;
     let count = (b - a) / len.max(1);
     if count < options.min_windows.max(3) {
         return Err(SignalError::TooFewSamples {

@@ -463,7 +463,13 @@ pub(crate) fn impact(
         }
     }
     // one mode with a non-exponential decay, fitted as a comb of close poles, is one mode again
-    let merged = super::satellites::merge_nonexponential(&kept.iter().map(|k| k.0).collect::<Vec<_>>());
+    let ring = super::satellites::RingRecord {
+        response: &first_cut.response,
+        sample_rate_hz: fs,
+        onset: first_cut.pulse.onset_index,
+        after_pulse: first_cut.pulse.end_index + 1,
+    };
+    let merged = super::satellites::merge_nonexponential(&kept.iter().map(|k| k.0).collect::<Vec<_>>(), Some(&ring));
     if !merged.is_empty() {
         let mut drop = vec![false; kept.len()];
         for g in &merged {

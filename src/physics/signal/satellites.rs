@@ -16,9 +16,20 @@
 //!    perpendicular to `S = Σ r_k` exceeds [`PERPENDICULAR_MIN`] and is significant (Σ (perp_k/σ_k)² >
 //!    [`CHI2_MIN`], σ_k the member's |r| uncertainty).
 //!
-//! The merged mode has the modal constant `S`, the frequency of the group's receptance peak, and the damping ratio
-//! of one mode with that constant and that peak (`ζ = |S| / (2 ω² |H(ω)|)`: the equivalent viscous damping that sets
-//! the FRF peak, which is what a friction model's equivalent damping predicts).
+//! **Unresolved lines** (Rayleigh). A record resolves two lines only if it rings long enough to show their beat: a
+//! response that stays above its noise for `T` seconds has a main lobe `2/T` wide (first null to first null), and
+//! lines closer than that cannot be told from one line whose decay is not exponential. The ring time of a pair is
+//! measured on the record itself ([`RingRecord::ring_time_s`]: the response demodulated at the pair's centre,
+//! low-passed by a triangular (twice-boxcar) filter with its null at the pair's spacing plus both bandwidths, the
+//! last time after the hit it stands above [`RING_NOISE_FACTOR`] times the same filter's noise). Neighbours closer
+//! than `2/T` are grouped as well, and a group whose every link is unresolved is one mode: the record holds no
+//! evidence of two, so neither test above is asked of it (a comb around a decay with a symmetric envelope has real,
+//! collinear sidebands of opposite sign, and the fitted envelope's extrapolation past the end of the ringing, where
+//! a comb that fits a decay stopping in finite time revives, is not data).
+//!
+//! The merged mode has the modal constant `S` and is the one viscous mode with that constant whose receptance peaks
+//! where the group's does, as high (the peak at `ω_p = ω_n √(1 − 2ζ²)`, of height `|S| / (2ζ √(1 − ζ²) ω_n²)`): the
+//! equivalent viscous damping that sets the FRF peak, which is what a friction model's equivalent damping predicts.
 
 use rustfft::num_complex::Complex64;
 
@@ -31,6 +42,69 @@ pub const ENVELOPE_FLOOR: f64 = 0.1;
 pub const PERPENDICULAR_MIN: f64 = 0.1;
 /// Least significance Σ (perp_k/σ_k)² of the perpendicular part (five standard deviations for one member).
 pub const CHI2_MIN: f64 = 25.0;
+/// The ring time ends where the demodulated response last stands this many times above its noise rms (a complex
+/// Gaussian noise envelope exceeds it with probability e^-16 per independent sample).
+pub const RING_NOISE_FACTOR: f64 = 4.0;
+
+/// The response of one hit, to measure how long it rings in a band.
+#[derive(Debug, Clone, Copy)]
+pub struct RingRecord<'a> {
+    /// Response samples (SI, mean removed), the hit included.
+    pub response: &'a [f64],
+    pub sample_rate_hz: f64,
+    /// Sample of the hit onset.
+    pub onset: usize,
+    /// First sample after the force pulse.
+    pub after_pulse: usize,
+}
+
+impl RingRecord<'_> {
+    /// How long after the onset the response around `center_hz` (within ±`half_width_hz`) stands above
+    /// [`RING_NOISE_FACTOR`] × its noise [s]; `None` when the record is too short to tell or nothing stands above.
+    pub fn ring_time_s(&self, center_hz: f64, half_width_hz: f64) -> Option<f64> {
+        let (x, fs) = (self.response, self.sample_rate_hz);
+        if !(fs > 0.0 && half_width_hz > 0.0 && center_hz > 0.0) || x.len() < 64 {
+            return None;
+        }
+        // twice-boxcar of length m: its first null at fs/m = the half-width
+        let m = ((fs / half_width_hz).ceil() as usize).clamp(1, x.len() / 8);
+        let w = TWO_PI * center_hz / fs;
+        let z: Vec<Complex64> =
+            x.iter().enumerate().map(|(i, &v)| v * Complex64::from_polar(1.0, -w * i as f64)).collect();
+        let boxcar = |z: &[Complex64]| -> Vec<Complex64> {
+            let mut out = Vec::with_capacity(z.len());
+            let mut acc = Complex64::new(0.0, 0.0);
+            for i in 0..z.len() {
+                acc += z[i];
+                if i >= m {
+                    acc -= z[i - m];
+                }
+                out.push(acc / m.min(i + 1) as f64);
+            }
+            out
+        };
+        let env: Vec<f64> = boxcar(&boxcar(&z)).iter().map(|c| 2.0 * c.norm()).collect();
+        // the filter delays by m samples (two boxcars of m/2 each): judge from one delay after the pulse
+        let lag = m;
+        let rms = |e: &[f64]| (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt();
+        let noise = if self.onset >= 6 * m {
+            rms(&env[2 * m..self.onset])
+        } else {
+            let a = x.len() - x.len() / 5;
+            if a <= self.after_pulse + lag {
+                return None;
+            }
+            rms(&env[a..])
+        };
+        let start = self.after_pulse + lag;
+        if start >= env.len() || noise.is_nan() || noise <= 0.0 {
+            return None;
+        }
+        let threshold = RING_NOISE_FACTOR * noise;
+        let last = (start..env.len()).rev().find(|&i| env[i] > threshold)?;
+        (last > start).then(|| (last.saturating_sub(lag) as f64 - self.onset as f64).max(1.0) / fs)
+    }
+}
 
 /// A group of poles found to be one mode.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,7 +169,8 @@ fn perpendicular(poles: &[&FittedPole]) -> (f64, f64) {
     (perp / total.max(1e-300), chi2)
 }
 
-/// The merged pole of a group: constant S, frequency of the group's receptance peak, the equivalent damping there.
+/// The merged pole of a group: constant S and the one mode with the group's receptance peak (its frequency and
+/// height).
 fn merged_pole(poles: &[&FittedPole]) -> FittedPole {
     let (f_lo, f_hi) = frequency_span(poles);
     let at = |f: f64| poles.iter().map(|p| p.receptance(f)).sum::<Complex64>().norm();
@@ -110,15 +185,23 @@ fn merged_pole(poles: &[&FittedPole]) -> FittedPole {
         }
     }
     let s: Complex64 = poles.iter().map(|p| p.modal_constant).sum();
-    let w = TWO_PI * f_best;
-    let zeta = (s.norm() / (2.0 * w * w * h_best.max(1e-300))).clamp(1e-5, 0.45);
+    // one mode (ω_n, ζ) whose receptance peaks at ω_p = ω_n √(1 − 2ζ²) with |S| / (2ζ √(1 − ζ²) ω_n²): a fixed
+    // point, which matters only for the heavy equivalent damping of a short burst (ζ = 0.2 moves the peak 4 % below
+    // ω_n; at ζ = 0.01 the two differ by 1e-4)
+    let wp = TWO_PI * f_best;
+    let mut w = wp;
+    let mut zeta = 0.0f64;
+    for _ in 0..50 {
+        zeta = (s.norm() / (2.0 * w * w * h_best.max(1e-300) * (1.0 - zeta * zeta).sqrt())).clamp(1e-5, 0.45);
+        w = wp / (1.0 - 2.0 * zeta * zeta).sqrt();
+    }
     let strongest = poles.iter().max_by(|a, b| a.modal_constant.norm().total_cmp(&b.modal_constant.norm())).unwrap();
     let total: f64 = poles.iter().map(|p| p.modal_constant.norm()).sum();
     let rel_std =
         poles.iter().map(|p| p.modal_constant.norm() * p.modal_constant_rel_std).sum::<f64>() / total.max(1e-300);
     let wd = w * (1.0 - zeta * zeta).sqrt();
     FittedPole {
-        frequency_hz: f_best,
+        frequency_hz: w / TWO_PI,
         // at least a quarter of the standard deviation of a uniform spread over the comb: where one line of a comb
         // sits is less certain than any one member's fit says
         frequency_std_hz: poles.iter().map(|p| p.frequency_std_hz).fold(0.0, f64::max).max(span / 12f64.sqrt() / 4.0),
@@ -130,31 +213,40 @@ fn merged_pole(poles: &[&FittedPole]) -> FittedPole {
     }
 }
 
-/// Finds the groups of `poles` (any order) that are one mode with a non-exponential decay.
-pub fn merge_nonexponential(poles: &[FittedPole]) -> Vec<MergedMode> {
+/// Finds the groups of `poles` (any order) that are one mode with a non-exponential decay; `ring` (the hit's
+/// record, when there is one) lets lines the record cannot resolve be grouped as well.
+pub fn merge_nonexponential(poles: &[FittedPole], ring: Option<&RingRecord>) -> Vec<MergedMode> {
     let mut order: Vec<usize> = (0..poles.len()).collect();
     order.sort_by(|&a, &b| poles[a].frequency_hz.total_cmp(&poles[b].frequency_hz));
     let bw = |p: &FittedPole| p.damping_ratio * p.frequency_hz;
-    let mut groups: Vec<Vec<usize>> = Vec::new();
+    // (members, every link unresolved by the record)
+    let mut groups: Vec<(Vec<usize>, bool)> = Vec::new();
     for &i in &order {
-        match groups.last_mut() {
-            Some(g)
-                if {
-                    let j = *g.last().unwrap();
-                    poles[i].frequency_hz - poles[j].frequency_hz < 2.0 * (bw(&poles[i]) + bw(&poles[j]))
-                } =>
-            {
-                g.push(i)
+        let link = groups.last().map(|(g, _)| {
+            let j = *g.last().unwrap();
+            let (pi, pj) = (&poles[i], &poles[j]);
+            let spacing = pi.frequency_hz - pj.frequency_hz;
+            let unresolved = ring.is_some_and(|r| {
+                r.ring_time_s(0.5 * (pi.frequency_hz + pj.frequency_hz), spacing + 2.0 * (bw(pi) + bw(pj)))
+                    .is_some_and(|t| spacing < 2.0 / t)
+            });
+            (spacing < 2.0 * (bw(pi) + bw(pj)), unresolved)
+        });
+        match (groups.last_mut(), link) {
+            (Some((g, all_unresolved)), Some((close, unresolved))) if close || unresolved => {
+                g.push(i);
+                *all_unresolved &= unresolved;
             }
-            _ => groups.push(vec![i]),
+            _ => groups.push((vec![i], true)),
         }
     }
     let mut out = Vec::new();
-    for g in groups.into_iter().filter(|g| g.len() > 1) {
+    for (g, unresolved) in groups.into_iter().filter(|(g, _)| g.len() > 1) {
         let members: Vec<&FittedPole> = g.iter().map(|&i| &poles[i]).collect();
         let rise = envelope_rise(&members);
         let (frac, chi2) = perpendicular(&members);
-        if rise <= RISE_MAX && frac > PERPENDICULAR_MIN && chi2 > CHI2_MIN {
+        let one_mode = unresolved || (rise <= RISE_MAX && frac > PERPENDICULAR_MIN && chi2 > CHI2_MIN);
+        if one_mode {
             let mut idx = g.clone();
             idx.sort_by(|&a, &b| poles[b].modal_constant.norm().total_cmp(&poles[a].modal_constant.norm()));
             let mut rest = idx.split_off(1);
@@ -194,26 +286,28 @@ mod tests {
         // the pair a linear-envelope decay is fitted with: residues turned ±56° against their real sum
         let poles =
             [pole(1441.8, 0.0202, Complex64::new(8.91, 14.8)), pole(1479.4, 0.0187, Complex64::new(8.94, -14.8))];
-        let m = merge_nonexponential(&poles);
+        let m = merge_nonexponential(&poles, None);
         assert_eq!(m.len(), 1, "{m:?}");
         let p = m[0].pole;
         assert!((p.modal_constant.re - 17.85).abs() < 1e-9 && p.modal_constant.im.abs() < 1e-9, "{p:?}");
         assert!(p.frequency_hz > 1441.8 && p.frequency_hz < 1479.4, "{p:?}");
-        // one mode with the summed constant and this damping has the group's peak
-        let w = TWO_PI * p.frequency_hz;
-        let group_peak = (poles[0].receptance(p.frequency_hz) + poles[1].receptance(p.frequency_hz)).norm();
-        assert!((p.modal_constant.norm() / (2.0 * p.damping_ratio * w * w) / group_peak - 1.0).abs() < 1e-9);
+        // one mode with the summed constant and this damping peaks where the group peaks, as high
+        let (w, z) = (TWO_PI * p.frequency_hz, p.damping_ratio);
+        let f_peak = p.frequency_hz * (1.0 - 2.0 * z * z).sqrt();
+        let group_peak = (poles[0].receptance(f_peak) + poles[1].receptance(f_peak)).norm();
+        let one_mode_peak = p.modal_constant.norm() / (2.0 * z * (1.0 - z * z).sqrt() * w * w);
+        assert!((one_mode_peak / group_peak - 1.0).abs() < 1e-9, "{one_mode_peak} vs {group_peak}");
     }
 
     #[test]
     fn two_real_modes_stay_two() {
         // equal real constants one bandwidth apart (e.g. the two bending planes of a bar with flats): collinear
         let poles = [pole(1000.0, 0.01, Complex64::new(10.0, 0.0)), pole(1020.0, 0.01, Complex64::new(10.0, 0.2))];
-        assert!(merge_nonexponential(&poles).is_empty());
+        assert!(merge_nonexponential(&poles, None).is_empty());
         // opposite signs (a housing mode veering with a bar mode), both turned 40° by an undeclared filter
         let rot = Complex64::from_polar(1.0, 0.7);
         let poles = [pole(1000.0, 0.01, rot * 10.0), pole(1030.0, 0.01, rot * -6.0)];
-        assert!(merge_nonexponential(&poles).is_empty());
+        assert!(merge_nonexponential(&poles, None).is_empty());
     }
 
     #[test]
@@ -225,21 +319,17 @@ mod tests {
         ];
         let rise = envelope_rise(&[&poles[0], &poles[1]]);
         assert!(rise > 2.0, "{rise}");
-        assert!(merge_nonexponential(&poles).is_empty());
+        assert!(merge_nonexponential(&poles, None).is_empty());
     }
 
-    /// A dry-friction decay end to end: x'' + 2ζωx' + ω²x = −F sign(x') after a unit impulse (r = 20/kg), its
-    /// acceleration sampled at 12.8 kHz with noise, identified as the analysis does, then merged.
-    #[test]
-    fn a_dry_friction_decay_is_one_mode_after_the_merge() {
-        use super::super::modal_id::{HitSpectrum, IdentifyOptions, identify};
-        use super::super::spectrum::real_fft;
+    /// Acceleration of x'' + 2ζωx' + ω²x = −F sign(x') after a unit impulse (r = 20/kg) at sample `i0`, sampled at
+    /// `fs` with Gaussian noise of 1e-3 of its peak; `stop_cycles` sets F so that the motion stops after about that
+    /// many cycles (each cycle loses 4F/ω² of the amplitude Q0 = r/ω).
+    fn friction_decay(fs: f64, n: usize, f0: f64, zeta: f64, stop_cycles: f64, seed: u64) -> (Vec<f64>, f64) {
         use rand::{RngExt, SeedableRng};
-        let (fs, n, f0, zeta, r) = (12_800.0, 12_800usize, 1200.0, 0.004, 20.0);
+        let (r, i0, sub) = (20.0, 20usize, 16usize);
         let w = TWO_PI * f0;
-        let fric = 0.25 * w * w * 20.0 / (w * 400.0); // stops after ~100 cycles: 4F/ω² per cycle of Q0 = r/ω
-        let i0 = 20;
-        let sub = 16;
+        let fric = 0.25 * w * w * r / (w * stop_cycles);
         let h = 1.0 / (fs * sub as f64);
         let (mut x, mut v) = (0.0f64, r);
         let mut accel = vec![0.0; n];
@@ -260,18 +350,25 @@ mod tests {
                 }
             }
         }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let noise = 1e-3 * accel.iter().fold(0.0f64, |m, a| m.max(a.abs()));
         for a in accel.iter_mut() {
             let u1: f64 = rng.random::<f64>().max(1e-300);
             let u2: f64 = rng.random::<f64>();
             *a += noise * (-2.0 * u1.ln()).sqrt() * (TWO_PI * u2).cos();
         }
+        (accel, noise)
+    }
+
+    /// The poles the analysis fits to `accel` (impulse at sample 20, so the response starts there with v(0) = r).
+    fn fitted_poles(accel: &[f64], noise: f64, fs: f64) -> Vec<FittedPole> {
+        use super::super::modal_id::{HitSpectrum, IdentifyOptions, identify};
+        use super::super::spectrum::real_fft;
+        let n = accel.len();
         let mut force = vec![0.0; n];
-        force[i0] = fs;
+        force[20] = fs;
         let fy = real_fft(&force, n);
-        // the impulse acts between samples i0 and i0 + 1: the response starts at i0 with x(0) = 0, v(0) = r
-        let yy = real_fft(&accel, n);
+        let yy = real_fft(accel, n);
         let freq: Vec<f64> = (0..fy.len()).map(|k| k as f64 * fs / n as f64).collect();
         let id = identify(
             &freq,
@@ -281,20 +378,78 @@ mod tests {
             &IdentifyOptions { false_alarm: 1e-3, max_modes: 8, band_hz: (200.0, 3000.0) },
         )
         .unwrap();
-        let poles: Vec<FittedPole> = id.modes.iter().map(|m| m.pole).collect();
+        id.modes.iter().map(|m| m.pole).collect()
+    }
+
+    /// A dry-friction decay end to end: identified as the analysis does, then merged.
+    #[test]
+    fn a_dry_friction_decay_is_one_mode_after_the_merge() {
+        let (fs, f0, zeta) = (12_800.0, 1200.0, 0.004);
+        let (accel, noise) = friction_decay(fs, 12_800, f0, zeta, 100.0, 11);
+        let poles = fitted_poles(&accel, noise, fs);
         assert!(poles.len() >= 2, "a dry-friction decay is a comb of poles to the fit: {poles:?}");
-        let merged = merge_nonexponential(&poles);
+        let merged = merge_nonexponential(&poles, None);
         assert_eq!(merged.len(), 1, "{poles:?}");
         assert_eq!(merged[0].members.len(), poles.len(), "{merged:?}");
         let p = merged[0].pole;
         assert!((p.frequency_hz / f0 - 1.0).abs() < 0.01, "{p:?}");
-        assert!((p.modal_constant.norm() / r - 1.0).abs() < 0.15, "{p:?}");
+        assert!((p.modal_constant.norm() / 20.0 - 1.0).abs() < 0.15, "{p:?}");
         assert!(p.damping_ratio > zeta, "friction adds to the viscous ratio: {p:?}");
+    }
+
+    /// A decay that dry friction stops after ten cycles (a soft hit): its comb's lines lie a main lobe of the short
+    /// burst apart, which only the record's ring time shows; with it they are one mode.
+    #[test]
+    fn a_burst_that_stops_in_ten_cycles_is_one_mode_with_its_ring_time() {
+        let (fs, f0) = (12_800.0, 1200.0);
+        let (accel, noise) = friction_decay(fs, 6400, f0, 0.004, 10.0, 5);
+        let poles = fitted_poles(&accel, noise, fs);
+        assert!(poles.len() >= 2, "{poles:?}");
+        let ring = RingRecord { response: &accel, sample_rate_hz: fs, onset: 20, after_pulse: 21 };
+        // it rings for about the ten cycles (8.3 ms) the friction allows
+        let t = ring.ring_time_s(f0, 300.0).unwrap();
+        assert!(t > 0.004 && t < 0.012, "{t}");
+        let merged = merge_nonexponential(&poles, Some(&ring));
+        assert_eq!(merged.len(), 1, "{poles:?} -> {merged:?}");
+        assert_eq!(merged[0].members.len(), poles.len(), "{merged:?}");
+        assert!((merged[0].pole.frequency_hz / f0 - 1.0).abs() < 0.03, "{merged:?}");
+    }
+
+    /// Ring time of a viscous decay: A e^(−σt) stands above 4 × the noise until ln(A / 4s)/σ; two real modes that
+    /// ring that long stay two (their spacing is over 2/T).
+    #[test]
+    fn ring_time_of_an_exponential_decay_and_resolved_modes_stay_two() {
+        use rand::{RngExt, SeedableRng};
+        let (fs, n, i0) = (12_800.0, 12_800usize, 400usize);
+        let (f1, f2, zeta) = (1000.0, 1030.0, 0.002);
+        let sigma = zeta * TWO_PI * f1;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let s = 0.01;
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = (i as f64 - i0 as f64) / fs;
+                let signal = if i >= i0 {
+                    (-sigma * t).exp() * ((TWO_PI * f1 * t).sin() + (TWO_PI * f2 * t).sin())
+                } else {
+                    0.0
+                };
+                let u1: f64 = rng.random::<f64>().max(1e-300);
+                let u2: f64 = rng.random::<f64>();
+                signal + s * (-2.0 * u1.ln()).sqrt() * (TWO_PI * u2).cos()
+            })
+            .collect();
+        let ring = RingRecord { response: &x, sample_rate_hz: fs, onset: i0, after_pulse: i0 + 1 };
+        // both lines in the band: the beating envelope 2e^(−σt)|cos(πΔf t)| last tops 4 × its noise near 0.45 s
+        let t = ring.ring_time_s(f1, 60.0 + 4.0 * zeta * f1).unwrap();
+        assert!(t > 0.2 && t < 0.6, "two unit lines at 1e-2 noise, σ = {sigma:.1}/s: {t}");
+        let poles = [pole(f1, zeta, Complex64::new(10.0, 0.0)), pole(f2, zeta, Complex64::new(10.0, 0.1))];
+        assert!(2.0 / t < f2 - f1);
+        assert!(merge_nonexponential(&poles, Some(&ring)).is_empty());
     }
 
     #[test]
     fn far_apart_modes_are_not_grouped() {
         let poles = [pole(500.0, 0.01, Complex64::new(3.0, 3.0)), pole(3000.0, 0.01, Complex64::new(3.0, -3.0))];
-        assert!(merge_nonexponential(&poles).is_empty());
+        assert!(merge_nonexponential(&poles, None).is_empty());
     }
 }

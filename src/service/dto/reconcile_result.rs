@@ -35,8 +35,11 @@ pub struct ModelScoreDoc {
     pub bic: f64,
     pub aicc: Option<f64>,
     pub delta_bic: f64,
+    /// Held-out RMS of the reference over this model's, the larger over all held-out features and over those this
+    /// model moves by more than 1σ against the reference; `heldout_gain_features` says over how many.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub heldout_gain: Option<f64>,
+    pub heldout_gain_features: usize,
     pub accepted: bool,
     /// Why the fitted values are not a physical explanation (empty: plausible); an implausible model is never
     /// accepted.
@@ -77,6 +80,7 @@ impl From<&ModelScore> for ModelScoreDoc {
             aicc: s.aicc.is_finite().then_some(s.aicc),
             delta_bic: s.delta_bic,
             heldout_gain: s.heldout_gain,
+            heldout_gain_features: s.heldout_gain_features,
             accepted: s.accepted,
             implausible: s.implausible.clone(),
             delta_bic_vs_baseline: s.delta_bic_vs_baseline,
