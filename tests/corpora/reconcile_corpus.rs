@@ -55,11 +55,12 @@ fn development_corpus_names_the_effects_and_keeps_controls_clean() {
     println!("development corpus: {} sets, {:.0} s wall", outcomes.len(), t.elapsed().as_secs_f64());
     let (named, wrong, clean) = table(&outcomes, &EFFECTS);
     if only.is_none() {
-        // The target is ≥ 90 % named and no wrong effect named alone; at the fourth freeze the method reaches
-        // 70 % with 0 wrong on the full corpus and 70 % with 0 wrong on the CI part (seed 12 and the controls); at
-        // the third (4c26e740) it was 70 % / 1 wrong on both, at the second (39ba53bf) 75 % / 2 wrong and 80 % / 1
-        // wrong (README). These floors guard the measured level against regressions; the named target is not met.
-        let (min_named, max_wrong) = (0.70, 0); // the same on the full corpus and on the CI part
+        // The target is ≥ 90 % named and no wrong effect named alone; at the sixth freeze (889ef6fa) the
+        // method reaches 75 % with 0 wrong on the full corpus and 80 % with 0 wrong on the CI part (seed 12 and the
+        // controls); at the fourth and fifth 70 % / 0 wrong on both, at the third (4c26e740) 70 % / 1 wrong on
+        // both, at the second (39ba53bf) 75 % / 2 wrong and 80 % / 1 wrong (README). These floors guard the measured
+        // level against regressions; the named target is not met.
+        let (min_named, max_wrong) = if full { (0.75, 0) } else { (0.80, 0) };
         assert!(named >= min_named, "named {:.1} % < {:.0} %", 100.0 * named, 100.0 * min_named);
         assert!(wrong <= max_wrong, "{wrong} wrong effects named alone (> {max_wrong})");
         assert!(clean >= 1.0, "a control claimed missing physics");
