@@ -185,7 +185,11 @@ pub struct OptionsDto {
     pub cutting_threshold_rms_m_s2: Option<f64>,
     pub max_plot_points: Option<usize>,
     pub significance_level: Option<f64>,
+    /// Decay-window length [cycles] for the amplitude-dependence test (default 15).
     pub cycles_per_window: Option<f64>,
+    /// Shortest window [cycles] a short decay is cut into to still get eight (default 2; at most
+    /// `cycles_per_window`).
+    pub min_cycles_per_window: Option<f64>,
     /// Probability that pure noise yields a mode in one impact record (default 1e-3).
     pub false_alarm_rate: Option<f64>,
 }
@@ -428,6 +432,19 @@ impl OptionsDto {
         }
         if let Some(v) = positive(self.cycles_per_window, "/options/cycles_per_window".into())? {
             o.amplitude_dependence.cycles_per_window = v;
+            // windows shorter than the default minimum asked for: the minimum follows unless it is given too
+            let a = &mut o.amplitude_dependence;
+            a.min_cycles_per_window = a.min_cycles_per_window.min(v);
+        }
+        if let Some(v) = positive(self.min_cycles_per_window, "/options/min_cycles_per_window".into())? {
+            o.amplitude_dependence.min_cycles_per_window = v;
+        }
+        let a = &o.amplitude_dependence;
+        if a.min_cycles_per_window > a.cycles_per_window {
+            return Err(err(
+                "/options/min_cycles_per_window",
+                format!("{} must not exceed cycles_per_window ({})", a.min_cycles_per_window, a.cycles_per_window),
+            ));
         }
         if let Some(v) = fraction(self.false_alarm_rate, "/options/false_alarm_rate".into())? {
             o.false_alarm_rate = v;
@@ -499,6 +516,14 @@ mod tests {
             (GOOD.replace("[50, 5000]", "[5000, 50]"), "/options/frequency_range_hz"),
             (GOOD.replace("\"kind\": \"impact\"", "\"kind\": \"hammer\""), "/options/kind"),
             (GOOD.replace("{\"index\": 2, ", "{"), "/recordings/0/channels/1/column"),
+            (
+                GOOD.replace("\"exponential_window\"", "\"min_cycles_per_window\": 20, \"exponential_window\""),
+                "/options/min_cycles_per_window",
+            ),
+            (
+                GOOD.replace("\"exponential_window\"", "\"min_cycles_per_window\": 0, \"exponential_window\""),
+                "/options/min_cycles_per_window",
+            ),
         ];
         for (json, pointer) in cases {
             let e = parse_manifest(&json).unwrap_err();
@@ -507,5 +532,9 @@ mod tests {
                 other => panic!("{other}"),
             }
         }
+        // short windows alone: the minimum follows them
+        let short = GOOD.replace("\"exponential_window\"", "\"cycles_per_window\": 1.5, \"exponential_window\"");
+        let a = parse_manifest(&short).unwrap().options.amplitude_dependence;
+        assert_eq!((a.cycles_per_window, a.min_cycles_per_window), (1.5, 1.5));
     }
 }

@@ -75,11 +75,17 @@ pub fn amplitude_dependent_damping(
     check_positive("natural_frequency_hz", natural_frequency_hz)?;
     check_positive("cycles_per_window", options.cycles_per_window)?;
     check_positive("min_cycles_per_window", options.min_cycles_per_window)?;
+    if options.min_cycles_per_window > options.cycles_per_window {
+        return Err(SignalError::InvalidParameter {
+            name: "min_cycles_per_window",
+            value: options.min_cycles_per_window,
+            expected: "must not exceed cycles_per_window",
+        });
+    }
     check_fraction("significance_level", options.significance_level)?;
     let (a, b) = mode.window;
     let span_cycles = (b - a) as f64 / mode.sample_rate_hz * natural_frequency_hz;
-    let cycles = (span_cycles / TARGET_WINDOWS as f64)
-        .clamp(options.min_cycles_per_window.min(options.cycles_per_window), options.cycles_per_window);
+    let cycles = (span_cycles / TARGET_WINDOWS as f64).clamp(options.min_cycles_per_window, options.cycles_per_window);
     let len = ((cycles / natural_frequency_hz) * mode.sample_rate_hz).ceil() as usize;
     let count = (b - a) / len.max(1);
     if count < options.min_windows.max(3) {
