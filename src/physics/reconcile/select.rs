@@ -197,10 +197,10 @@ pub fn rule_text(problem: &ReconcileProblem) -> String {
     let r = &problem.options.acceptance;
     format!(
         "a candidate is accepted when BIC(baseline) − BIC(candidate) > {} and the held-out RMS error falls by more than \
-         {}× against the calibrated baseline (over all held-out features or over those the candidate moves by more than 1σ), it fits (χ²/n ≤ {}), and its fitted values are physically plausible \
-         (no parameter on a search bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the \
-         lowest BIC of the \
-         accepted wins; when it is not consistent with noise (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + \
+         {}× against the calibrated baseline (over all held-out features or over those the candidate moves by more \
+         than 1σ), it fits (χ²/n ≤ {}), and its fitted values are physically plausible (no parameter on a search \
+         bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the lowest BIC of the accepted \
+         wins; when it is not consistent with noise (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + \
          {}·√(2/n)), pairs of the {} best candidates are tried and accepted by the same rule against it; another \
          plausible explanation that fits, improves on the baseline and whose BIC is within {} of the chosen one's (and \
          that is not the chosen one plus more) makes the verdict \"A or B\"; nothing accepted = no missing physics \

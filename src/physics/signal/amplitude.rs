@@ -6,10 +6,10 @@
 //! the decay. The isolated mode's robust window is cut into consecutive, non-overlapping
 //! windows of `cycles_per_window` cycles — shorter, down to `min_cycles_per_window`, when the
 //! decay is too short for [`TARGET_WINDOWS`] windows of that length (dry friction stops a
-//! decay within a few tens of cycles, and its rising ζ at falling amplitude is the evidence); each gets a Hilbert-envelope fit (ζ_i) and its mean
-//! envelope (A_i, SI unit of the response). An ordinary least-squares line `ζ = ζ_0 + s·A`
-//! is fitted; the slope's t-statistic `s / SE(s)` with `n − 2` degrees of freedom gives a
-//! two-sided p-value, and the dependence is called `significant` when `p < significance_level`
+//! decay within a few tens of cycles, and its rising ζ at falling amplitude is the evidence);
+//! each gets a Hilbert-envelope fit (ζ_i) and its mean envelope (A_i, SI unit of the response).
+//! An ordinary least-squares line `ζ = ζ_0 + s·A` is fitted; the slope's t-statistic
+//! `s / SE(s)` with `n − 2` degrees of freedom gives a two-sided p-value, and the dependence is called `significant` when `p < significance_level`
 //! (default 0.05). The confidence interval of the slope at `1 − significance_level` is
 //! reported too. The per-window ζ_i are treated as independent (windows do not overlap).
 
@@ -170,5 +170,27 @@ mod tests {
         let m = isolate_mode(&viscous, fs, 100, &band, &IsolationOptions::default()).unwrap();
         let dep = amplitude_dependent_damping(&m, 50.0, &opts).unwrap();
         assert!(dep.slope_per_unit.abs() < 5e-4, "{dep:?}");
+    }
+
+    /// A decay too short for four windows of 15 cycles is cut into eight shorter ones (at least two cycles each) and
+    /// its slope ζ(A) = ζ0 + k·A is still recovered.
+    #[test]
+    fn a_short_decay_gets_eight_shorter_windows() {
+        let (fs, f0, k) = (4000.0, 50.0, 0.01);
+        let band = Band::around(f0, 15.0, 10.0);
+        let opts = AmplitudeDependenceOptions::default();
+        let short = decay(fs, 6000, f0, 0.003, k);
+        let m = isolate_mode(&short, fs, 100, &band, &IsolationOptions::default()).unwrap();
+        let span_cycles = (m.window.1 - m.window.0) as f64 / m.sample_rate_hz * f0;
+        assert!(span_cycles < 4.0 * opts.cycles_per_window, "the test wants a short decay: {span_cycles} cycles");
+        let dep = amplitude_dependent_damping(&m, f0, &opts).unwrap();
+        assert_eq!(dep.windows.len(), TARGET_WINDOWS, "{dep:?}");
+        let cycles = (dep.windows[0].end_s - dep.windows[0].start_s) * f0;
+        assert!(cycles >= opts.min_cycles_per_window && cycles < opts.cycles_per_window, "{cycles}");
+        assert!(dep.significant, "{dep:?}");
+        assert!((dep.slope_per_unit / k - 1.0).abs() < 0.15, "{dep:?}");
+        // the shortest window may not exceed the longest
+        let bad = AmplitudeDependenceOptions { min_cycles_per_window: 20.0, ..opts };
+        assert!(amplitude_dependent_damping(&m, f0, &bad).is_err());
     }
 }
