@@ -158,8 +158,8 @@ pub struct PredictedModes {
     /// The entry may be matched to a measured mode (empty: every entry).
     pub visible: Vec<bool>,
     /// The entry is an *unexplained line*: the slot a persistent measured line takes when the model produces nothing
-    /// near it, with its matching cost in ln² units (empty: none). Only its frequency is compared, at a fixed
-    /// [`GHOST_SIGMAS`] residual.
+    /// near it, with the stand-in frequency its frequency feature is compared with (empty: none), [`GHOST_SIGMAS`]
+    /// standard deviations off. Matching it costs ln²(stand-in/line).
     pub ghost: Vec<Option<f64>>,
 }
 
@@ -192,7 +192,7 @@ impl PredictedModes {
 
     /// Appends the frequency-only lines after the modes and aliases: a line of the chain (`(f, None)`: the mounted
     /// sensor's own resonance, which shows in H1 at f_s) or the unexplained-line slot of a persistent measured line
-    /// (`(f, Some(cost))`, matched at `cost` in ln² units on top of [`ALIAS_COST`]). Their modal constant is 0, so no
+    /// (`(f, Some(stand_in_hz))`, matched at ln²(stand_in/f) on top of [`ALIAS_COST`]). Their modal constant is 0, so no
     /// receptance sum sees them.
     fn with_lines(mut self, lines: &[(f64, Option<f64>)]) -> Self {
         let n = self.frequency_hz.len();
@@ -226,7 +226,11 @@ impl PredictedModes {
             (0..self.frequency_hz.len()).filter(|&j| self.visible.get(j).copied().unwrap_or(true)).collect();
         let hz: Vec<f64> = usable.iter().map(|&j| self.frequency_hz[j]).collect();
         let opt: Vec<bool> = usable.iter().map(|&j| self.alias[j]).collect();
-        let extra: Vec<f64> = usable.iter().map(|&j| self.ghost.get(j).copied().flatten().unwrap_or(0.0)).collect();
+        // a slot costs the ln² of its stand-in frequency against its line's
+        let extra: Vec<f64> = usable
+            .iter()
+            .map(|&j| self.ghost.get(j).copied().flatten().map_or(0.0, |g| (g / self.frequency_hz[j]).ln().powi(2)))
+            .collect();
         let masked = self.masked();
         let free: Vec<bool> = usable.iter().map(|&j| masked.get(j).copied().unwrap_or(false)).collect();
         match_modes_masked(measured_hz, &hz, &opt, &extra, &free).into_iter().map(|j| usable[j]).collect()
@@ -553,9 +557,9 @@ impl<'a> Evaluator<'a> {
                 lines.push((f, None));
             }
             for x in self.measured[r].modes.iter().filter(|x| x.persistent_line) {
-                // ghosting costs what a match GHOST_SIGMAS standard deviations off would (in ln² units)
+                // a persistent line left unexplained stands at GHOST_SIGMAS standard deviations
                 let s = x.frequency_std_hz.hypot(self.options.frequency_floor_rel * x.frequency_hz);
-                lines.push((x.frequency_hz, Some((GHOST_SIGMAS * s / x.frequency_hz).ln_1p().powi(2))));
+                lines.push((x.frequency_hz, Some(x.frequency_hz + GHOST_SIGMAS * s)));
             }
             let p = if lines.is_empty() { p } else { p.with_lines(&lines) };
             out.push(Some(p));
@@ -655,9 +659,9 @@ impl<'a> Evaluator<'a> {
                 out.push(f.measured);
                 continue;
             }
-            // a persistent line the model leaves unexplained costs a fixed GHOST_SIGMAS
-            if p.is_ghost(j) {
-                out.push(f.measured + GHOST_SIGMAS * f.sigma);
+            // a line the model leaves unexplained stands at its slot's fixed value
+            if let Some(g) = p.ghost.get(j).copied().flatten() {
+                out.push(g);
                 continue;
             }
             let z0 = || base.get(&(self.config_of[f.record], j)).copied().unwrap_or(p.damping[j]);

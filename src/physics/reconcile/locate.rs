@@ -98,7 +98,7 @@ pub fn findings(
                 if std::mem::discriminant(&f.kind) != std::mem::discriminant(&kind) || matching[f.record][f.mode] != j {
                     continue;
                 }
-                let Some(p) = &pred[f.record] else { continue };
+                let Some(p) = pred[f.record].as_ref().filter(|p| !p.is_ghost(j)) else { continue };
                 let rel = match kind {
                     FeatureKind::Frequency => 100.0 * (p.frequency_hz[j] / f.measured - 1.0),
                     _ => 100.0 * ((res[fi] * f.sigma).exp() - 1.0),
@@ -124,6 +124,17 @@ pub fn findings(
         let Some(p) = &pred[r] else { continue };
         for (i, mm) in m.modes.iter().enumerate() {
             let j = matching[r][i];
+            if p.is_ghost(j) {
+                scored.push((
+                    1e6,
+                    format!(
+                        "{}: the measured mode at {:.1} Hz has no counterpart in the model (left unexplained: no model \
+                         mode lies near it)",
+                        problem.records[r].name, mm.frequency_hz
+                    ),
+                ));
+                continue;
+            }
             let ratio = p.frequency_hz[j] / mm.frequency_hz;
             if ratio.ln().abs() > 0.15 {
                 scored.push((

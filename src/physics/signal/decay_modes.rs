@@ -33,6 +33,13 @@ pub struct DecayModeOutcome {
     pub parametric: Option<(FittedMode, DampingEstimate)>,
     /// The peak is a stationary tone, not a decaying mode.
     pub stationary: bool,
+    /// The band envelope's level at the start of the decay over the band noise (`None`: the mode could not be
+    /// isolated).
+    pub snr_at_start: Option<f64>,
+    /// The band envelope had not fallen to its end level by the end of the record.
+    pub truncated: bool,
+    /// Time from the hit to the start of the envelope's window (the band filter's guard) [s].
+    pub start_delay_s: Option<f64>,
 }
 
 /// Filter bands for modes at `frequencies_hz` (sorted ascending).
@@ -90,6 +97,9 @@ pub fn analyze_decay(
             }
         };
         let upsample = (mode.sample_rate_hz / sample_rate_hz).round() as usize;
+        out[r].snr_at_start = Some(mode.snr_at_start);
+        out[r].truncated = mode.truncated;
+        out[r].start_delay_s = Some(mode.time_s(mode.window.0));
         if mode.snr_at_start < 3.0 * options.isolation.min_snr {
             warnings.push(
                 Warning::new(

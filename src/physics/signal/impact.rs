@@ -16,11 +16,15 @@
 //!    over the pre-trigger) or does not decay over the record while the fitted pole says it should.
 //!    **One mode whose decay is not exponential** (dry friction: a linear envelope), which the fit describes as a
 //!    comb of close poles, is merged back into one mode ([`super::satellites`]).
+//!    **A line the time domain does not see** is dropped: on the strongest hit its band envelope starts below
+//!    `WEAK_START_SNR` (2) times the band noise and does not decay over the record, although its pole says it
+//!    still rings (more than 1/e of its amplitude) when the envelope's window starts.
 //! 6. **Harmonics**: a weaker line at an integer multiple (2…8) of a stronger mode, within the frequency uncertainty,
 //!    is reported as a harmonic (a nonlinearity hint), not as a mode.
 //! 7. Half-power damping, stiffness (thesis Eqs. 36–37), coherence, and the time-domain methods (log decrement,
 //!    Hilbert envelope, parametric decay fit, damping against amplitude) on the strongest hit's response, as extra
-//!    evidence; their failure (e.g. a decay of 25 samples) never removes a mode.
+//!    evidence; their failure (e.g. a decay of 25 samples) never removes a mode (only the unseen-line test of 5
+//!    does, when the envelope was measured).
 //! 8. With several hits, every mode is refitted hit by hit and the spread reported ([`HitConsistency`]).
 
 use rustfft::num_complex::Complex64;
@@ -549,6 +553,72 @@ pub(crate) fn impact(
             .with_channel(&response_ch.name),
         );
     }
+    // time-domain methods on the strongest hit's unwindowed response: extra evidence, and one test of their own
+    let strong = &cuts[strongest];
+    let guard = (strong.pulse.end_index - strong.pulse.onset_index) + 2 * strong.pulse.width_samples();
+    let decay_of = |modes: &[(super::modal_id::FittedPole, &super::modal_id::IdentifiedMode)],
+                    warnings: &mut Vec<Warning>| {
+        let freqs: Vec<f64> = modes.iter().map(|m| m.0.frequency_hz).collect();
+        let hints: Vec<Option<f64>> = modes.iter().map(|m| Some(m.0.damping_ratio)).collect();
+        analyze_decay(
+            &strong.response,
+            fs,
+            strong.pulse.onset_index,
+            guard,
+            &freqs,
+            &hints,
+            options,
+            &response_ch.name,
+            warnings,
+        )
+    };
+    let mut td_warnings = Vec::new();
+    let mut outcomes = decay_of(&final_modes, &mut td_warnings);
+    // A line the time domain does not see is not a mode: its band envelope starts within WEAK_START_SNR of the band
+    // noise and does not decay over the record. The spectral test passed it, but a hit's response is a decay that
+    // starts where the hit is; a line that is never above the noise after the hit and keeps its level is a noise or
+    // interference line the family-wise test let through.
+    // The test is made only where the envelope's window starts while the pole says the line still rings (it keeps
+    // more than 1/e of its amplitude after the band filter's guard): a well-damped mode between close neighbours,
+    // whose narrow band needs a guard longer than its decay, is not judged by an envelope that starts after it.
+    let unseen: Vec<bool> = outcomes
+        .iter()
+        .zip(&final_modes)
+        .map(|(o, m)| {
+            let rings = o.start_delay_s.is_some_and(|t| -m.0.lambda().re * t < 1.0);
+            rings && o.truncated && o.snr_at_start.is_some_and(|s| s < WEAK_START_SNR)
+        })
+        .collect();
+    if unseen.iter().any(|&u| u) {
+        let mut new_index = Vec::with_capacity(final_modes.len());
+        let mut kept_modes = Vec::with_capacity(final_modes.len());
+        for (i, (m, &u)) in final_modes.iter().zip(&unseen).enumerate() {
+            if u {
+                new_index.push(None);
+                out.rejected_lines.push(RejectedLine {
+                    frequency_hz: m.0.frequency_hz,
+                    reason: format!(
+                        "not seen in the time domain: its band envelope starts only {:.1}x above the band noise \
+                         (< {WEAK_START_SNR}) and does not decay over the record: not a response to the hit",
+                        outcomes[i].snr_at_start.unwrap_or(0.0)
+                    ),
+                });
+            } else {
+                new_index.push(Some(kept_modes.len()));
+                kept_modes.push(*m);
+            }
+        }
+        out.harmonics.retain_mut(|h| match new_index.get(h.of_mode).copied().flatten() {
+            Some(k) => {
+                h.of_mode = k;
+                true
+            }
+            None => false,
+        });
+        final_modes = kept_modes;
+        td_warnings.clear();
+        outcomes = decay_of(&final_modes, &mut td_warnings);
+    }
     if final_modes.is_empty() {
         let note = if id.modes.is_empty() {
             String::new()
@@ -623,23 +693,6 @@ pub(crate) fn impact(
         });
         modes.push(mr);
     }
-    // time-domain methods on the strongest hit's unwindowed response: extra evidence, never a reason to drop a mode
-    let strong = &cuts[strongest];
-    let freqs: Vec<f64> = final_modes.iter().map(|m| m.0.frequency_hz).collect();
-    let hints: Vec<Option<f64>> = final_modes.iter().map(|m| Some(m.0.damping_ratio)).collect();
-    let guard = (strong.pulse.end_index - strong.pulse.onset_index) + 2 * strong.pulse.width_samples();
-    let mut td_warnings = Vec::new();
-    let outcomes = analyze_decay(
-        &strong.response,
-        fs,
-        strong.pulse.onset_index,
-        guard,
-        &freqs,
-        &hints,
-        options,
-        &response_ch.name,
-        &mut td_warnings,
-    );
     out.warnings.extend(td_warnings.into_iter().filter(|w| w.code != WarningCode::StationaryTone));
     for (m, o) in modes.iter_mut().zip(outcomes) {
         m.damping.log_decrement = o.log_decrement.map(|l| l.damping);
@@ -681,6 +734,10 @@ pub(crate) fn impact(
     out.plot = plot;
     Ok(())
 }
+
+/// A line whose band envelope starts within this factor of the band noise after the hit, and does not decay, is not
+/// taken for a mode (see [`impact`]).
+const WEAK_START_SNR: f64 = 2.0;
 
 fn std_sq(p: &super::modal_id::FittedPole) -> f64 {
     let s = p.frequency_std_hz;

@@ -151,6 +151,42 @@ fn envelope_rise(poles: &[&FittedPole]) -> f64 {
 }
 
 /// Fraction of Σ|r| perpendicular to S = Σr, and the significance Σ (perp/σ)² of that perpendicular part.
+/// Whether `poles` (sorted by frequency) are one line with amplitude-modulation sidebands: the strongest has as
+/// many members below it as above, at mirrored spacings (within [`SIDEBAND_SPACING_TOL`] of the spacing or three
+/// standard deviations), and each mirrored pair, turned to the strongest's phase, is a conjugate pair (within
+/// [`SIDEBAND_CONJUGATE_TOL`] of its mean |r|) that opposes the strongest line (negative summed real part). A decay
+/// envelope e(t) that is real and not exponential (a linear friction decay, a decay that stops) multiplies the carrier:
+/// its spectrum E(f − f0) has E(−Δ) = E(Δ)*, so the comb fitted to it has mirrored, conjugate sidebands that cut the
+/// envelope. Genuine modes beside a mode have real constants of their own sign and no reason to mirror each other.
+fn am_sidebands(poles: &[&FittedPole]) -> bool {
+    let n = poles.len();
+    if n < 3 || n.is_multiple_of(2) {
+        return false;
+    }
+    let c = n / 2;
+    let main = poles[c];
+    let strongest =
+        poles.iter().all(|p| std::ptr::eq(*p, main) || p.modal_constant.norm() < 0.5 * main.modal_constant.norm());
+    if !strongest {
+        return false;
+    }
+    let turn = Complex64::from_polar(1.0, -main.modal_constant.arg());
+    (1..=c).all(|k| {
+        let (lo, hi) = (poles[c - k], poles[c + k]);
+        let (d_lo, d_hi) = (main.frequency_hz - lo.frequency_hz, hi.frequency_hz - main.frequency_hz);
+        let tol =
+            (SIDEBAND_SPACING_TOL * 0.5 * (d_lo + d_hi)).max(3.0 * lo.frequency_std_hz.hypot(hi.frequency_std_hz));
+        let (a, b) = (lo.modal_constant * turn, hi.modal_constant * turn);
+        let mean = 0.5 * (a.norm() + b.norm());
+        (d_lo - d_hi).abs() <= tol && (a - b.conj()).norm() <= SIDEBAND_CONJUGATE_TOL * mean && a.re + b.re < 0.0
+    })
+}
+
+/// Mirrored sidebands' spacings may differ by this fraction of their mean.
+pub const SIDEBAND_SPACING_TOL: f64 = 0.1;
+/// Mirrored sidebands' constants may differ from a conjugate pair by this fraction of their mean |r|.
+pub const SIDEBAND_CONJUGATE_TOL: f64 = 0.35;
+
 fn perpendicular(poles: &[&FittedPole]) -> (f64, f64) {
     let s: Complex64 = poles.iter().map(|p| p.modal_constant).sum();
     if s.norm() == 0.0 {
@@ -245,7 +281,8 @@ pub fn merge_nonexponential(poles: &[FittedPole], ring: Option<&RingRecord>) -> 
         let members: Vec<&FittedPole> = g.iter().map(|&i| &poles[i]).collect();
         let rise = envelope_rise(&members);
         let (frac, chi2) = perpendicular(&members);
-        let one_mode = unresolved || (rise <= RISE_MAX && frac > PERPENDICULAR_MIN && chi2 > CHI2_MIN);
+        let one_mode =
+            unresolved || am_sidebands(&members) || (rise <= RISE_MAX && frac > PERPENDICULAR_MIN && chi2 > CHI2_MIN);
         if one_mode {
             let mut idx = g.clone();
             idx.sort_by(|&a, &b| poles[b].modal_constant.norm().total_cmp(&poles[a].modal_constant.norm()));
@@ -297,6 +334,36 @@ mod tests {
         let group_peak = (poles[0].receptance(f_peak) + poles[1].receptance(f_peak)).norm();
         let one_mode_peak = p.modal_constant.norm() / (2.0 * z * (1.0 - z * z).sqrt() * w * w);
         assert!((one_mode_peak / group_peak - 1.0).abs() < 1e-9, "{one_mode_peak} vs {group_peak}");
+    }
+
+    #[test]
+    fn mirrored_conjugate_sidebands_are_one_mode() {
+        // a soft hit's dry-friction decay (sixth blind run, L/D 7.43): a strong line with sidebands 5 Hz either side
+        // whose constants, turned to its phase, are near conjugates and cut it; their perpendicular part alone is
+        // not significant (chi2 20 < 25) and the record rings long enough to resolve 5 Hz
+        let poles = [
+            pole(662.19, 0.00446, Complex64::new(-2.353, 1.884)),
+            pole(667.26, 0.00686, Complex64::new(23.04, 0.620)),
+            pole(672.27, 0.00438, Complex64::new(-2.048, -2.484)),
+        ];
+        let m = merge_nonexponential(&poles, None);
+        assert_eq!(m.len(), 1, "{m:?}");
+        assert_eq!(m[0].members[0], 1);
+        assert!((m[0].pole.frequency_hz / 667.26 - 1.0).abs() < 0.01, "{:?}", m[0].pole);
+        // the same spacing without the mirror (collinear real lines, one of the main's own sign) stays three
+        let poles = [
+            pole(662.19, 0.00446, Complex64::new(-3.0, 0.0)),
+            pole(667.26, 0.00686, Complex64::new(23.04, 0.0)),
+            pole(672.27, 0.00438, Complex64::new(3.0, 0.0)),
+        ];
+        assert!(merge_nonexponential(&poles, None).is_empty());
+        // genuine modes at mirrored spacings with real constants of the main's sign stay three
+        let poles = [
+            pole(995.0, 0.003, Complex64::new(3.0, 0.0)),
+            pole(1000.0, 0.003, Complex64::new(20.0, 0.0)),
+            pole(1005.0, 0.003, Complex64::new(3.0, 0.0)),
+        ];
+        assert!(merge_nonexponential(&poles, None).is_empty());
     }
 
     #[test]
