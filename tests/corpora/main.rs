@@ -16,3 +16,4 @@ mod support;
 
 mod reconcile_blind;
 mod reconcile_corpus;
+mod seen_records;

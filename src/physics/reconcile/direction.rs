@@ -158,12 +158,22 @@ pub fn checks(
         let eval = ctx.evaluator(f.layout.clone(), vec![true; problem.records.len()]);
         // as given: the user's baseline values plus the candidate at its fitted strength
         let theta_g: Vec<f64> = given.iter().chain(own).copied().collect();
-        let rg = eval.residuals(&theta_g, &eval.matching(&theta_g)?, &all)?;
-        let dg: Vec<f64> = rg.iter().zip(&r_given).map(|(a, b)| a - b).collect();
-        let g = side(ctx, &r_given, &dg);
         // recalibrated: the calibrated values plus the candidate, minus what re-calibration absorbs
         let theta_c: Vec<f64> = base.fit.theta.iter().chain(own).copied().collect();
-        let rc = eval.residuals(&theta_c, &eval.matching(&theta_c)?, &all)?;
+        // The candidate's fitted strength on another baseline can leave the bar's valid range (a mouth land of 400x
+        // on a modulus calibrated at its bound: 4e15 N/m²); its check is then not made (its fit and score stand)
+        // rather than failing the whole job.
+        let residuals_at = |theta: &[f64]| eval.matching(theta).and_then(|m| eval.residuals(theta, &m, &all));
+        let (rg, rc) = match (residuals_at(&theta_g), residuals_at(&theta_c)) {
+            (Ok(rg), Ok(rc)) => (rg, rc),
+            (Err(ReconcileError::Cancelled), _) | (_, Err(ReconcileError::Cancelled)) => {
+                return Err(ReconcileError::Cancelled);
+            }
+            (Err(ReconcileError::Beam { .. }), _) | (_, Err(ReconcileError::Beam { .. })) => continue,
+            (Err(e), _) | (_, Err(e)) => return Err(e),
+        };
+        let dg: Vec<f64> = rg.iter().zip(&r_given).map(|(a, b)| a - b).collect();
+        let g = side(ctx, &r_given, &dg);
         let dc: Vec<f64> = rc.iter().zip(&base.residuals).map(|(a, b)| a - b).collect();
         let dp = project_out(base.fit.jacobian.as_ref(), &dc);
         let norm_d = dp.iter().map(|x| x * x).sum::<f64>().sqrt();
