@@ -15,7 +15,7 @@ use boresim::physics::signal::{
     AnalysisOptions, Channel, FrfKind, HitRecord, Quantity, Recording, RecordingData, RecordingMeta, TimeSeries,
     analyze_recording, estimate_frf,
 };
-use common::synth::{MODES, SynthSpec, exact_receptance, generate};
+use common::synth::{MODES, SynthMode, SynthSpec, exact_receptance, generate};
 
 fn recording(force: Option<Vec<f64>>, accel: Vec<f64>, fs: f64) -> Recording {
     let mut channels = Vec::new();
@@ -200,3 +200,36 @@ fn exponential_window_added_damping_is_subtracted() {
         assert!(err.abs() < 0.03, "{err}");
     }
 }
+
+#[test]
+fn a_short_ring_in_a_long_record_is_found_under_a_noise_limiting_window() {
+    use boresim::physics::signal::{ExponentialWindow, SignalError};
+    // A well-damped mode at a short overhang (the thesis bar's L/D 3: 3.2 kHz, zeta = 0.025) rings for about 2 ms of
+    // a 3 s record; over the whole record its spectrum lies under the noise of every other sample.
+    let mode = [SynthMode { frequency_hz: 3200.0, damping_ratio: 0.025, modal_mass_kg: 0.055 }];
+    let spec = SynthSpec {
+        sample_rate_hz: 12_800.0,
+        duration_s: 3.0,
+        hits: vec![(0.037, 60.0)],
+        pulse_s: 0.18e-3,
+        aa_cutoff_hz: 5_000.0,
+        force_noise_n: 0.017,
+        accel_noise_m_s2: NOISE_M_S2,
+        seed: 31,
+    };
+    let (force, accel) = generate(&mode, &spec);
+    let rec = recording(Some(force), accel, spec.sample_rate_hz);
+    let base = AnalysisOptions { frequency_range_hz: Some((50.0, 5500.0)), ..AnalysisOptions::default() };
+    // without the automatic window there is no second pass: nothing is significant
+    let off = AnalysisOptions { exponential_window: ExponentialWindow::Off, ..base.clone() };
+    assert!(matches!(analyze_recording(&rec, &off), Err(SignalError::NoSignificantMode { .. })));
+    let a = analyze_recording(&rec, &base).unwrap();
+    assert!(a.warnings.iter().any(|w| w.message.contains("noise-limiting exponential window")), "{:#?}", a.warnings);
+    let m = a.modes.iter().find(|m| (m.frequency_hz.value / 3200.0 - 1.0).abs() < 5e-3).expect("the 3.2 kHz mode");
+    let zeta = m.damping.modal_fit.as_ref().unwrap().damping_ratio;
+    println!("short ring: f = {:.2} Hz, zeta = {zeta:.5}", m.frequency_hz.value);
+    assert!((zeta / 0.025 - 1.0).abs() < 0.1, "zeta {zeta}");
+}
+
+/// Response noise of the short-ring test: about 37 dB below the ring's first peak.
+const NOISE_M_S2: f64 = 40.0;

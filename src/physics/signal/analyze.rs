@@ -18,7 +18,8 @@
 //! * **Cutting**: RMS / spectrum / dominant frequency / stable verdict.
 
 use super::analysis_types::{
-    AnalysisKind, AnalysisOptions, CuttingSummary, DampingByMethod, Estimate, ModeResult, RecordingAnalysis,
+    AnalysisKind, AnalysisOptions, CuttingSummary, DampingByMethod, Estimate, ExponentialWindow, ModeResult,
+    RecordingAnalysis,
 };
 use super::cutting::analyze_cutting;
 use super::damping::{DampingEstimate, half_power_damping};
@@ -65,13 +66,76 @@ pub fn analyze_recording(recording: &Recording, options: &AnalysisOptions) -> Re
                 AnalysisKind::Impact => {
                     let force = force.ok_or_else(missing_force)?;
                     check_not_constant(force)?;
-                    impact(ts, force, response, options, &recording.meta.chain, &mut out)?
+                    match impact(ts, force, response, options, &recording.meta.chain, &mut out) {
+                        Err(e @ SignalError::NoSignificantMode { .. }) => {
+                            out = noise_limited_retry(ts, force, response, options, recording, kind).ok_or(e)?;
+                        }
+                        r => r?,
+                    }
                 }
                 _ => free_decay(ts, response, options, &mut out)?,
             }
             Ok(out)
         }
     }
+}
+
+/// The second chance of an impact record in which no mode was significant over the whole record: a response that
+/// rings for a few milliseconds of a record seconds long (a well-damped mode at a short overhang: ζ = 0.025 at
+/// 3.2 kHz decays in 2 ms) leaves its spectrum under the noise of every other sample. When the response has died into
+/// its noise well before the end (the last sample standing 5 robust standard deviations out lies in the first eighth
+/// of the record after the hit), the analysis is run again under a *noise-limiting* exponential window whose time
+/// constant is that ring time (at least 10 ms): the noise after the ring is weighted down, and the window's added
+/// decay 1/τ is subtracted exactly from every pole as for any exponential window. Only with the automatic window
+/// (a user's own window choice is kept); the original error stands when the retry finds nothing either.
+fn noise_limited_retry(
+    ts: &TimeSeries,
+    force: &Channel,
+    response: &Channel,
+    options: &AnalysisOptions,
+    recording: &Recording,
+    kind: AnalysisKind,
+) -> Option<RecordingAnalysis> {
+    if !matches!(options.exponential_window, ExponentialWindow::Auto { .. }) {
+        return None;
+    }
+    let fs = ts.sample_rate_hz;
+    let f = force.samples_si();
+    let y = response.samples_si();
+    let onset = f.iter().enumerate().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?.0;
+    let mut sorted = y.clone();
+    let mid = sorted.len() / 2;
+    let centre = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let mut dev: Vec<f64> = y.iter().map(|v| (v - centre).abs()).collect();
+    let mad = 1.4826 * *dev.select_nth_unstable_by(mid, f64::total_cmp).1;
+    if mad.is_nan() || mad <= 0.0 {
+        return None;
+    }
+    let last = (onset..y.len()).rev().find(|&i| (y[i] - centre).abs() > 5.0 * mad)?;
+    let ring_s = (last - onset) as f64 / fs;
+    let after_s = (y.len() - onset) as f64 / fs;
+    if ring_s > after_s / 8.0 {
+        return None;
+    }
+    let tau_s = ring_s.max(0.01);
+    let retry_options =
+        AnalysisOptions { exponential_window: ExponentialWindow::TimeConstant { tau_s }, ..options.clone() };
+    let mut out = RecordingAnalysis::new(&recording.name, kind);
+    out.sample_rate_hz = Some(fs);
+    impact(ts, force, response, &retry_options, &recording.meta.chain, &mut out).ok()?;
+    out.warnings.push(
+        Warning::new(
+            WarningCode::ExponentialWindowCorrected,
+            format!(
+                "no mode was significant over the whole record: the response rings above its noise for {ring_s:.4} s of \
+                 the {after_s:.3} s after the hit, so it was analysed under a noise-limiting exponential window \
+                 (tau = {tau_s:.4} s, its added decay subtracted from every pole)"
+            ),
+        )
+        .with_channel(&response.name)
+        .with_value(tau_s),
+    );
+    Some(out)
 }
 
 /// Shortest record worth analysing (a few cycles of anything above the 5-bin range floor).

@@ -221,7 +221,11 @@ pub struct ClippingReport {
 /// Reported when ≥ 8 samples are at the rails and one rail carries ≥ 2 runs of ≥ `min_run`
 /// consecutive samples (flat tops of a slow signal) or ≥ 4 separate runs (a fast signal
 /// touching the rail every cycle). One flat top per rail, e.g. quantisation at the largest
-/// positive and negative peaks of a decay, is not reported.
+/// positive and negative peaks of a decay, is not reported. A rail within a quarter of the
+/// range of the record's median is not a rail: a hammer's force pulse is one-sided, and when
+/// the ADC step is as coarse as the noise (a range set for a hard hit, then a soft one) the
+/// lowest noise level recurs hundreds of times right beside the zero line; a saturated
+/// channel sits on a rail the signal reaches only in its excursions.
 pub fn detect_clipping(x: &[f64], min_run: usize) -> Option<ClippingReport> {
     if x.len() < 3 || min_run < 2 {
         return None;
@@ -233,12 +237,20 @@ pub fn detect_clipping(x: &[f64], min_run: usize) -> Option<ClippingReport> {
         return None;
     }
     let tol = 1e-6 * range;
+    let median = {
+        let mut v = x.to_vec();
+        let mid = v.len() / 2;
+        *v.select_nth_unstable_by(mid, f64::total_cmp).1
+    };
     let mut clipped = 0;
     let mut runs = 0;
     let mut saturated_rail = false;
     let mut first = usize::MAX;
     let mut last = 0;
     for extreme in [max, min] {
+        if (extreme - median).abs() < 0.25 * range {
+            continue;
+        }
         let mut rail_runs = 0;
         let mut rail_long_runs = 0;
         let mut run_start: Option<usize> = None;
@@ -368,6 +380,31 @@ mod tests {
         let quantised: Vec<f64> =
             (0..2000).map(|i| (100.0 * (-(i as f64) * 0.002).exp() * (i as f64 * 0.05).sin()).round()).collect();
         assert!(detect_clipping(&quantised, 3).is_none());
+        // A soft hit behind a range set for a hard one: noise of 0.6 ADC steps around an offset of -12 steps, one
+        // 45 N pulse. The lowest noise level recurs hundreds of times beside the zero line: not a rail.
+        let step = 2.0 * 782.8 / 65536.0;
+        let mut state = 12345u64;
+        let mut noise = || {
+            // a small LCG and the sum of 12 uniforms: an approximately Gaussian draw, deterministic
+            (0..12)
+                .map(|_| {
+                    state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    (state >> 11) as f64 / (1u64 << 53) as f64
+                })
+                .sum::<f64>()
+                - 6.0
+        };
+        let force: Vec<f64> = (0..30000)
+            .map(|i| {
+                let t = i as f64 - 1000.0;
+                let pulse = if (0.0..30.0).contains(&t) { 45.0 * (std::f64::consts::PI * t / 30.0).sin() } else { 0.0 };
+                ((pulse + 0.6 * step * noise()) / step).round() * step - 12.0 * step
+            })
+            .collect();
+        assert!(detect_clipping(&force, 3).is_none());
+        // the same rule without the median test would have called it saturated: the lowest level recurs
+        let lowest = force.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(force.iter().filter(|&&f| (f - lowest).abs() < 1e-9).count() >= 4);
     }
 
     #[test]
