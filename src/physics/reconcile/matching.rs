@@ -115,10 +115,16 @@ fn match_sorted(
     out
 }
 
+/// Relative spread within which one mode seen by different hits of a configuration is pooled (see [`pool_modes`]).
+pub const POOL_REL: f64 = 0.01;
+
 /// Pools the measured modes of records that see the same modes (hits of one configuration): every record's modes as
 /// `(frequency [Hz], standard deviation [Hz])`, ascending. Returns the pooled frequencies (ascending: a mode of one
 /// record closer than `sigmas` combined standard deviations to the previous pooled mode joins it) and, per record,
-/// the pool entry of each of its modes — or `None` for a record two of whose own modes fell into one entry.
+/// the pool entry of each of its modes — or `None` for a record two of whose own modes fell into one entry. A mode
+/// of a record that has none in the current entry also joins it within [`POOL_REL`] of the entry's first frequency:
+/// the same mode seen by two hits may differ by more than its stated uncertainty (a soft and a hard hit, a short
+/// decay's bias), and two entries would force the hits' one mode onto two model modes, one of them far away.
 pub fn pool_modes(records: &[Vec<(f64, f64)>], sigmas: f64) -> (Vec<f64>, Vec<Option<Vec<usize>>>) {
     let mut all: Vec<(f64, f64, usize, usize)> = Vec::new();
     for (q, modes) in records.iter().enumerate() {
@@ -128,10 +134,15 @@ pub fn pool_modes(records: &[Vec<(f64, f64)>], sigmas: f64) -> (Vec<f64>, Vec<Op
     let mut pool: Vec<f64> = Vec::new();
     let mut entries: Vec<Vec<usize>> = records.iter().map(|m| vec![usize::MAX; m.len()]).collect();
     let mut last: Option<(f64, f64)> = None;
+    let mut members: Vec<usize> = Vec::new(); // records in the current entry
     for &(f, s, q, i) in &all {
-        if !last.is_some_and(|(lf, ls)| (f - lf).abs() <= sigmas * s.hypot(ls)) {
+        let close = last.is_some_and(|(lf, ls)| (f - lf).abs() <= sigmas * s.hypot(ls));
+        let same_mode = pool.last().is_some_and(|&p| !members.contains(&q) && (f / p - 1.0).abs() <= POOL_REL);
+        if !(close || same_mode) {
             pool.push(f);
+            members.clear();
         }
+        members.push(q);
         last = Some((f, s));
         entries[q][i] = pool.len() - 1;
     }
@@ -148,6 +159,20 @@ pub fn pool_modes(records: &[Vec<(f64, f64)>], sigmas: f64) -> (Vec<f64>, Vec<Op
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_mode_of_two_hits_is_one_entry_beyond_its_sigma() {
+        // eighth blind run, control 2352252157290240694, L/D 3.81: the hard and the soft hit put mode 1 at 2184.0
+        // and 2179.5 Hz (7.4 combined sigma apart); as two entries the soft hit's line went to model mode 2 at 13 kHz
+        let (pool, entries) = pool_modes(&[vec![(2184.02, 0.53)], vec![(2179.55, 0.53)]], 3.0);
+        assert_eq!(pool.len(), 1, "{pool:?}");
+        assert_eq!(entries, vec![Some(vec![0]), Some(vec![0])]);
+        // two modes of one record 0.5 % apart stay two entries, and a second hit's lines pool with each
+        let (pool, entries) =
+            pool_modes(&[vec![(1000.0, 0.1), (1005.0, 0.1)], vec![(1000.1, 0.1), (1005.1, 0.1)]], 3.0);
+        assert_eq!(pool.len(), 2, "{pool:?}");
+        assert_eq!(entries, vec![Some(vec![0, 1]), Some(vec![0, 1])]);
+    }
 
     #[test]
     fn an_unexplained_line_slot_takes_the_extra_line_not_a_distant_alias() {
@@ -180,8 +205,11 @@ mod tests {
         let (pool, entries) = pool_modes(&[vec![(716.9, 0.25), (1632.7, 0.64)], vec![(717.0, 0.42)]], 3.0);
         assert_eq!(pool, vec![716.9, 1632.7]);
         assert_eq!(entries, vec![Some(vec![0, 1]), Some(vec![0])]);
-        // 5σ apart they are two modes; a record with two modes inside one entry keeps its own matching
+        // from two hits, 5σ apart but within POOL_REL they are one mode (the eighth freeze kept them two); 2 % apart
+        // they are two; a record with two modes inside one entry keeps its own matching
         let (pool, entries) = pool_modes(&[vec![(700.0, 0.1)], vec![(700.5, 0.1)]], 3.0);
+        assert_eq!((pool.len(), entries), (1, vec![Some(vec![0]), Some(vec![0])]));
+        let (pool, entries) = pool_modes(&[vec![(700.0, 0.1)], vec![(714.0, 0.1)]], 3.0);
         assert_eq!((pool.len(), entries), (2, vec![Some(vec![0]), Some(vec![1])]));
         let (_, entries) = pool_modes(&[vec![(700.0, 0.5), (700.6, 0.5)], vec![(700.3, 0.5)]], 3.0);
         assert_eq!(entries[0], None);
