@@ -16,6 +16,7 @@ pub mod filter;
 pub mod frf_est;
 pub mod impact;
 pub mod integrate;
+mod line_checks;
 pub mod modal_fit;
 pub mod modal_id;
 pub mod noise;
