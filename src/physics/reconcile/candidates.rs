@@ -17,7 +17,7 @@
 //! | `AmplitudeDependentDamping` | friction: ζ_k = ζ_k0 + γ·X_k, X_k the mode's displacement amplitude at the sensor | γ [1/m] |
 //! | `HollowWithBalls` | the bar is bored (cavity geometry in the options; a second form fits the bore's length) and carries lumped ball masses | d_i [m], (ℓ [m],) fill [-] |
 //! | `SensorResonance` | mounted-accelerometer resonance, gain 1/|1 − r² + 2iζ_s r| on the response | f_s [Hz] |
-//! | `AntiAliasFilter` | a Butterworth low-pass on the response channel only | f_c [Hz] |
+//! | `AntiAliasFilter` | a Butterworth low-pass on the response channel only; its order unknown (2, 4, 6 and 8 fitted as forms) unless the options fix it | f_c [Hz] |
 
 /// How a bounded parameter is searched: on a linear or a logarithmic axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -113,6 +113,26 @@ pub struct CandidateContext {
     pub suspicious_hz: Vec<f64>,
     /// Length of the declared cavity geometry (the options') [m]: the bored-bar candidate's second form frees it.
     pub cavity_length_m: f64,
+    /// Butterworth orders the undeclared low-pass is fitted with, one form each (the options' order, or 2, 4, 6, 8).
+    pub anti_alias_orders: Vec<u32>,
+}
+
+/// The undeclared low-pass's cut-off parameter, one name per Butterworth order (the form carries its order in its
+/// parameter's name, as the other candidates' forms do).
+const ANTI_ALIAS_CUTOFF: [&str; 8] = [
+    "cutoff_hz_order_1",
+    "cutoff_hz_order_2",
+    "cutoff_hz_order_3",
+    "cutoff_hz_order_4",
+    "cutoff_hz_order_5",
+    "cutoff_hz_order_6",
+    "cutoff_hz_order_7",
+    "cutoff_hz_order_8",
+];
+
+/// The Butterworth order of an anti-alias form's cut-off parameter (4 for an unknown name).
+fn anti_alias_order_of(name: Option<&str>) -> u32 {
+    name.and_then(|n| ANTI_ALIAS_CUTOFF.iter().position(|x| *x == n)).map_or(4, |i| i as u32 + 1)
 }
 
 /// The form of amplitude-dependent damping, as an addition to a mode's viscous ζ₀ at displacement amplitude X (at the
@@ -198,7 +218,8 @@ pub struct Extension {
     /// Cavity inner diameter [m] and ball fill fraction, with the fixed geometry.
     pub cavity: Option<(f64, f64, CavityGeometry)>,
     pub sensor_resonance_hz: Option<f64>,
-    pub anti_alias_hz: Option<f64>,
+    /// Undeclared low-pass on the response: cut-off [Hz] and Butterworth order.
+    pub anti_alias: Option<(f64, u32)>,
 }
 
 /// The base under the clamp: uncoupled translation frequency f_b [Hz] and mass m_b [kg], and optionally rocking
@@ -479,8 +500,9 @@ impl Candidate {
                     return Err("needs FRF amplitudes (impact recordings with force, or FRFs)".into());
                 }
                 let (lo, hi) = (0.3 * c.measured_max_hz, 10.0 * c.measured_max_hz);
+                let order = c.anti_alias_orders.first().copied().unwrap_or(4).clamp(1, 8);
                 vec![ParamDef {
-                    name: "cutoff_hz",
+                    name: ANTI_ALIAS_CUTOFF[order as usize - 1],
                     unit: "Hz",
                     min: lo,
                     max: hi,
@@ -550,6 +572,21 @@ impl Candidate {
             );
             return Ok(vec![first, rocking]);
         }
+        if *self == Candidate::AntiAliasFilter {
+            // a signal conditioner's low-pass is of an order nobody wrote down: each order is a form, the best kept
+            // (the magnitude alone cannot tell them apart near the corner, the phase it turns the modal constants by
+            // over several modes can)
+            let forms = c
+                .anti_alias_orders
+                .iter()
+                .map(|&n| {
+                    let mut p = first.clone();
+                    p[0].name = ANTI_ALIAS_CUTOFF[n.clamp(1, 8) as usize - 1];
+                    p
+                })
+                .collect();
+            return Ok(forms);
+        }
         if *self != Candidate::AmplitudeDependentDamping {
             return Ok(vec![first]);
         }
@@ -614,7 +651,7 @@ impl Candidate {
             }
             Candidate::HollowWithBalls => ext.cavity = Some((v(0), v(1), cavity)),
             Candidate::SensorResonance => ext.sensor_resonance_hz = Some(v(0)),
-            Candidate::AntiAliasFilter => ext.anti_alias_hz = Some(v(0)),
+            Candidate::AntiAliasFilter => ext.anti_alias = Some((v(0), anti_alias_order_of(form))),
         }
     }
 
@@ -735,7 +772,8 @@ impl Candidate {
                 format!("the accelerometer's mounted resonance at {:.0} Hz amplifies the high modes", v(0))
             }
             Candidate::AntiAliasFilter => {
-                format!("the response channel passes a low-pass filter with cut-off {:.0} Hz", v(0))
+                let order = anti_alias_order_of(params.first().map(|p| p.name));
+                format!("the response channel passes a low-pass filter (Butterworth, order {order}) with cut-off {:.0} Hz", v(0))
             }
         }
     }
@@ -781,5 +819,20 @@ mod tests {
         assert_eq!(ext.cavity, Some((0.008, 0.4, CavityGeometry { length_m: 0.12, ..declared })));
         let words = Candidate::HollowWithBalls.explain(&p, &[0.008, 0.12, 0.4]);
         assert!(words.contains("Ø8.00 mm over 120 mm") && words.contains("40 %"), "{words}");
+    }
+
+    #[test]
+    fn each_low_pass_form_carries_its_order_into_the_extension() {
+        // the form's order travels in its parameter's name, every order 1…8 round-trips, an unknown name is order 4
+        for n in 1..=8u32 {
+            let mut ext = Extension::default();
+            let p = [param(ANTI_ALIAS_CUTOFF[n as usize - 1])];
+            Candidate::AntiAliasFilter.extend(&mut ext, &p, &[1500.0], CavityGeometry::default());
+            assert_eq!(ext.anti_alias, Some((1500.0, n)));
+            let words = Candidate::AntiAliasFilter.explain(&p, &[1500.0]);
+            assert!(words.contains(&format!("order {n}")) && words.contains("1500 Hz"), "{words}");
+        }
+        assert_eq!(anti_alias_order_of(Some("cutoff_hz")), 4);
+        assert_eq!(anti_alias_order_of(None), 4);
     }
 }

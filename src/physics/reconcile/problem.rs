@@ -227,8 +227,9 @@ pub struct ReconcileOptions {
     pub cavity: CavityGeometry,
     /// Damping ratio of the mounted-sensor resonance candidate; default 0.02.
     pub sensor_resonance_damping: f64,
-    /// Order of the anti-alias (Butterworth) candidate; default 4.
-    pub anti_alias_order: u32,
+    /// Order of the anti-alias (Butterworth) candidate when it is known; default `None`: orders 2, 4, 6 and 8 are
+    /// fitted in turn as forms of the candidate, the best kept.
+    pub anti_alias_order: Option<u32>,
     /// Largest number of LM evaluations per fit, in units of (parameters + 1); default 20.
     pub max_lm_patience: usize,
     /// Validation folds refit by Levenberg–Marquardt (true) or take one Gauss–Newton step from the all-data optimum
@@ -248,7 +249,7 @@ impl Default for ReconcileOptions {
             pair_pool: 4,
             cavity: CavityGeometry::default(),
             sensor_resonance_damping: 0.02,
-            anti_alias_order: 4,
+            anti_alias_order: None,
             max_lm_patience: 20,
             validation_refit: false,
         }
@@ -434,8 +435,8 @@ impl ReconcileProblem {
         if o.sensor_resonance_damping >= 1.0 {
             return Err(invalid("options.sensor_resonance_damping", "must be < 1"));
         }
-        if !(1..=8).contains(&o.anti_alias_order) {
-            return Err(invalid("options.anti_alias_order", format!("must be 1…8, got {}", o.anti_alias_order)));
+        if let Some(n) = o.anti_alias_order.filter(|n| !(1..=8).contains(n)) {
+            return Err(invalid("options.anti_alias_order", format!("must be 1…8, got {n}")));
         }
         if !(1..=8).contains(&o.pair_pool) {
             return Err(invalid("options.pair_pool", format!("must be 1…8, got {}", o.pair_pool)));

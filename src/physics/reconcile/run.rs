@@ -122,6 +122,7 @@ pub(crate) fn candidate_context(
         ),
         suspicious_hz: persistent_then_suspicious(measured, set, &base.residuals),
         cavity_length_m: problem.options.cavity.length_m,
+        anti_alias_orders: problem.options.anti_alias_order.map_or_else(|| vec![2, 4, 6, 8], |n| vec![n]),
     }
 }
 

@@ -209,6 +209,8 @@ pub struct ReconcileOptionsDoc {
     pub pair_pool: Option<usize>,
     pub cavity: Option<CavityDoc>,
     pub sensor_resonance_damping: Option<f64>,
+    /// Butterworth order (1…8) of the undeclared low-pass candidate, if known; omitted: orders 2, 4, 6 and 8 are
+    /// each fitted and the best kept.
     pub anti_alias_order: Option<u32>,
     pub max_lm_patience: Option<usize>,
     /// Refit every validation fold (slower) instead of one Gauss–Newton step; default false.
@@ -330,7 +332,7 @@ fn options_of(doc: Option<&ReconcileOptionsDoc>) -> Result<(ReconcileOptions, An
         o.pair_pool = p;
     }
     if let Some(n) = d.anti_alias_order {
-        o.anti_alias_order = n;
+        o.anti_alias_order = Some(n);
     }
     if let Some(n) = d.max_lm_patience {
         o.max_lm_patience = n;
