@@ -773,7 +773,10 @@ impl Candidate {
             }
             Candidate::AntiAliasFilter => {
                 let order = anti_alias_order_of(params.first().map(|p| p.name));
-                format!("the response channel passes a low-pass filter (Butterworth, order {order}) with cut-off {:.0} Hz", v(0))
+                format!(
+                    "the response channel passes a low-pass filter (Butterworth, order {order}) with cut-off {:.0} Hz",
+                    v(0)
+                )
             }
         }
     }
