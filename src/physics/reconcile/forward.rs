@@ -22,14 +22,15 @@ use super::candidates::{Candidate, Extension, Friction, ParamDef};
 use super::chain::{chain_gain, chain_response};
 use super::coupling::{Participation, coupled_modes, participation};
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
-use super::matching::{Matching, match_modes_masked, pool_modes};
+use super::matching::{Matching, pool_modes};
+use super::predicted::merged_slots;
+pub use super::predicted::{GHOST_SIGMAS, PredictedModes};
 use super::problem::{
     Baseline, BaselineParameter, DampingModel, ReconcileOptions, RecordInput, Scale, UncertainParameter,
 };
 use crate::physics::beam::{
     BeamTheory, BoreSpec, BoringBar, ClampSegment, ClampSpec, MAX_MODES, ModalSolution, PointMassSpec,
 };
-use crate::physics::signal::Lowpass;
 use crate::physics::{Cancel, beam::BeamError};
 
 /// Bounds of one entry of the parameter vector.
@@ -137,132 +138,6 @@ struct BarModes {
     phi_impact: Vec<f64>,
     gamma: Option<Participation>,
 }
-
-/// Predicted modes of one record.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PredictedModes {
-    pub frequency_hz: Vec<f64>,
-    /// Φ(sensor)·Φ(impact) [1/kg].
-    pub modal_constant: Vec<f64>,
-    /// Φ(sensor) of the mass-normalised mode [1/√kg] (what turns a modal friction force into a decrement there).
-    pub sensor_shape: Vec<f64>,
-    /// Damping ratio of each mode (model values).
-    pub damping: Vec<f64>,
-    /// |gain| of the measurement chain at each mode.
-    pub chain_gain: Vec<f64>,
-    /// Phase of the measurement chain's gain at each mode [rad] (what turns a real modal constant).
-    pub chain_phase: Vec<f64>,
-    /// The entry is the alias of a mode above the Nyquist frequency folded into the band (it may or may not be seen:
-    /// matching it is optional, and only its frequency is compared).
-    pub alias: Vec<bool>,
-    /// The entry may be matched to a measured mode (empty: every entry).
-    pub visible: Vec<bool>,
-    /// The entry is an *unexplained line*: the slot a persistent measured line takes when the model produces nothing
-    /// near it, with the stand-in frequency its frequency feature is compared with (empty: none), [`GHOST_SIGMAS`]
-    /// standard deviations off. Matching it costs ln²(stand-in/line).
-    pub ghost: Vec<Option<f64>>,
-}
-
-impl PredictedModes {
-    /// Appends one alias slot per mode, after the modes themselves, for a record sampled at `fs` behind the declared
-    /// low-pass `lp`: slot n + k is always the alias of mode k, so the number of entries and every entry's meaning
-    /// stay fixed while parameters move (a matching computed at one θ stays valid at the next, and an alias may cross
-    /// a mode). The alias of a mode above the Nyquist frequency lies at f_a = |f − fs·round(f/fs)| (continuous in f:
-    /// below Nyquist it is the mode itself), keeps the mode's decay rate (ζ_a = ζ f/f_a) and reaches H1 weighted by
-    /// |G(f)/G(f_a)| (the force's own spectrum ratio is taken as 1). Only aliases that could be seen — of a mode above
-    /// Nyquist, away from the fold, above −40 dB of that weight — are offered to the matching (`visible`).
-    fn with_aliases(mut self, fs: f64, lp: &Lowpass) -> Self {
-        let n = self.frequency_hz.len();
-        self.visible = vec![true; n];
-        for k in 0..n {
-            let f = self.frequency_hz[k];
-            let fa = (f - fs * (f / fs).round()).abs().max(1e-6 * fs);
-            let weight = lp.response(f).norm() / lp.response(fa).norm().max(1e-12);
-            self.visible.push(f > 0.5 * fs && fa >= 0.02 * fs && weight >= 1e-2);
-            self.frequency_hz.push(fa);
-            self.modal_constant.push(self.modal_constant[k]);
-            self.damping.push((self.damping[k] * f / fa).min(0.9));
-            self.chain_gain.push(self.chain_gain[k] * weight);
-            self.chain_phase.push(self.chain_phase[k]);
-            self.sensor_shape.push(self.sensor_shape[k]);
-            self.alias.push(true);
-        }
-        self
-    }
-
-    /// Appends the frequency-only lines after the modes and aliases: a line of the chain (`(f, None)`: the mounted
-    /// sensor's own resonance, which shows in H1 at f_s) or the unexplained-line slot of a persistent measured line
-    /// (`(f, Some(stand_in_hz))`, matched at ln²(stand_in/f) on top of [`ALIAS_COST`]). Their modal constant is 0, so no
-    /// receptance sum sees them.
-    fn with_lines(mut self, lines: &[(f64, Option<f64>)]) -> Self {
-        let n = self.frequency_hz.len();
-        if self.visible.is_empty() {
-            self.visible = vec![true; n];
-        }
-        self.ghost.resize(n, None);
-        for &(f, ghost) in lines {
-            self.frequency_hz.push(f);
-            self.modal_constant.push(0.0);
-            self.damping.push(0.01);
-            self.chain_gain.push(1.0);
-            self.chain_phase.push(0.0);
-            self.sensor_shape.push(0.0);
-            self.alias.push(true);
-            self.visible.push(true);
-            self.ghost.push(ghost);
-        }
-        self
-    }
-
-    /// Whether entry `j` is an unexplained-line slot.
-    pub fn is_ghost(&self, j: usize) -> bool {
-        self.ghost.get(j).is_some_and(|g| g.is_some())
-    }
-
-    /// Measured → model assignment over the entries the matching may use (modes, and aliases that could be seen).
-    /// An unexplained-line slot costs its own cost on top of an alias's; a masked mode costs nothing when skipped.
-    fn matching_of(&self, measured_hz: &[f64]) -> Vec<usize> {
-        let usable: Vec<usize> =
-            (0..self.frequency_hz.len()).filter(|&j| self.visible.get(j).copied().unwrap_or(true)).collect();
-        let hz: Vec<f64> = usable.iter().map(|&j| self.frequency_hz[j]).collect();
-        let opt: Vec<bool> = usable.iter().map(|&j| self.alias[j]).collect();
-        // a slot costs the ln² of its stand-in frequency against its line's
-        let extra: Vec<f64> = usable
-            .iter()
-            .map(|&j| self.ghost.get(j).copied().flatten().map_or(0.0, |g| (g / self.frequency_hz[j]).ln().powi(2)))
-            .collect();
-        let masked = self.masked();
-        let free: Vec<bool> = usable.iter().map(|&j| masked.get(j).copied().unwrap_or(false)).collect();
-        match_modes_masked(measured_hz, &hz, &opt, &extra, &free).into_iter().map(|j| usable[j]).collect()
-    }
-
-    /// Per entry: a mode (not an alias or a line) whose own receptance peak |A_k|/(2ζ_k ω_k²) is below the other
-    /// modes' summed receptance at its frequency — under a stronger neighbour's skirt, it cannot show as a peak of its
-    /// own in any record, so a record that shows no peak there says nothing against the model.
-    fn masked(&self) -> Vec<bool> {
-        let two_pi = 2.0 * std::f64::consts::PI;
-        let modes: Vec<usize> = (0..self.frequency_hz.len()).filter(|&j| !self.alias[j]).collect();
-        let term = |l: usize, w: f64| {
-            let wl = two_pi * self.frequency_hz[l];
-            let a = Complex::from_polar(self.modal_constant[l] * self.chain_gain[l], self.chain_phase[l]);
-            a / Complex::new(wl * wl - w * w, 2.0 * self.damping[l] * wl * w)
-        };
-        let mut out = vec![false; self.frequency_hz.len()];
-        for &k in &modes {
-            let w = two_pi * self.frequency_hz[k];
-            let own = term(k, w).norm();
-            let others: Complex<f64> = modes.iter().filter(|&&l| l != k).map(|&l| term(l, w)).sum();
-            out[k] = own.is_finite() && others.norm() > own;
-        }
-        out
-    }
-}
-
-/// The residual of a persistent line left unexplained (its frequency feature), in standard deviations: the χ² cost
-/// 10² = 100 of a line the model does not produce. Large enough that a baseline leaving lines unexplained is not
-/// consistent with noise; bounded, so that such a line cannot drag the calibration of the bar's own modes (before,
-/// it was matched to whatever entry lay nearest, thousands of σ away, and decided the fit).
-pub const GHOST_SIGMAS: f64 = 10.0;
 
 /// Apply the baseline parameter values to a record's bar.
 pub fn apply_baseline(bar: &mut BoringBar, params: &[UncertainParameter], values: &[f64]) {
@@ -415,10 +290,14 @@ impl<'a> Evaluator<'a> {
         self.solves.load(Ordering::Relaxed)
     }
 
+    /// Modes solved for record `r`: one more than the most any record of its configuration shows (the same count for
+    /// every hit of a configuration, so that their predictions are identical and [`Self::matching`] pools them).
     fn model_modes(&self, r: usize) -> usize {
+        let same = (0..self.records.len()).filter(|&q| self.config_of[q] == self.config_of[r]);
+        let shown = same.map(|q| self.measured[q].modes.len()).max().unwrap_or(0);
         // two more where aliases of modes above the Nyquist frequency may fold into the band
         let extra = if self.records[r].acquisition().is_some() { 2 } else { 0 };
-        ((self.measured[r].modes.len() + 1).max(self.baseline.modes) + extra).min(MAX_MODES)
+        ((shown + 1).max(self.baseline.modes) + extra).min(MAX_MODES)
     }
 
     /// Damping ratio of bar mode k under `theta`.
@@ -584,13 +463,19 @@ impl<'a> Evaluator<'a> {
                 out[r] = (0..self.measured[r].modes.len()).collect();
                 continue;
             };
+            // the bar's own entries (modes, aliases, the chain's lines) decide the group; the unexplained-line slots
+            // after them are per record (a persistent line one hit shows and another misses), so they are merged
+            let own = |pq: &PredictedModes| pq.frequency_hz.len() - pq.ghost.iter().filter(|g| g.is_some()).count();
+            let k = own(p);
             let group: Vec<usize> = (r..self.measured.len())
                 .filter(|&q| {
                     !done[q]
                         && self.config_of[q] == self.config_of[r]
-                        && pred[q]
-                            .as_ref()
-                            .is_some_and(|pq| pq.frequency_hz == p.frequency_hz && pq.visible == p.visible)
+                        && pred[q].as_ref().is_some_and(|pq| {
+                            own(pq) == k
+                                && pq.frequency_hz[..k] == p.frequency_hz[..k]
+                                && pq.visible.get(..k) == p.visible.get(..k)
+                        })
                 })
                 .collect();
             let floor = self.options.frequency_floor_rel;
@@ -601,20 +486,39 @@ impl<'a> Evaluator<'a> {
                     m.iter().map(|x| (x.frequency_hz, x.frequency_std_hz.hypot(floor * x.frequency_hz))).collect()
                 })
                 .collect();
-            // one record alone: its own matching; several: the pool's (a record with two of its own modes in one
-            // pool entry keeps its own)
-            let (pool, entries) =
-                if group.len() > 1 { pool_modes(&modes, POOL_SIGMAS) } else { (Vec::new(), vec![None]) };
-            let pooled = if group.len() > 1 { p.matching_of(&pool) } else { Vec::new() };
+            let own_matching = |q: usize| {
+                let f: Vec<f64> = self.measured[q].modes.iter().map(|x| x.frequency_hz).collect();
+                pred[q].as_ref().map_or_else(|| (0..f.len()).collect(), |pq| pq.matching_of(&f))
+            };
+            if group.len() == 1 {
+                done[r] = true;
+                out[r] = own_matching(r);
+                continue;
+            }
+            // one record alone: its own matching; several: the pool's, against the shared entries and every
+            // member's line slots (a record with two of its own modes in one pool entry, or one of its modes matched
+            // to a slot it has no line for, keeps its own)
+            let (pool, entries) = pool_modes(&modes, POOL_SIGMAS);
+            let merged = merged_slots(p, k, group.iter().map(|&q| pred[q].as_ref()));
+            let pooled = merged.matching_of(&pool);
             for ((&q, e), m) in group.iter().zip(entries).zip(&modes) {
                 done[q] = true;
-                out[q] = match e {
-                    Some(e) => e.iter().map(|&k| pooled[k]).collect(),
-                    None => {
-                        let f: Vec<f64> = m.iter().map(|x| x.0).collect();
-                        pred[q].as_ref().map_or_else(|| (0..f.len()).collect(), |pq| pq.matching_of(&f))
-                    }
+                let pq = pred[q].as_ref();
+                // q's own slot for its measured mode i, when i is one of its persistent lines
+                let slot_of = |i: usize| {
+                    let f = m[i].0;
+                    pq.and_then(|pq| (k..pq.frequency_hz.len()).find(|&j| pq.is_ghost(j) && pq.frequency_hz[j] == f))
                 };
+                let mapped: Option<Vec<usize>> = e.and_then(|e| {
+                    e.iter()
+                        .enumerate()
+                        .map(|(i, &pe)| {
+                            let j = pooled[pe];
+                            if j < k || !merged.is_ghost(j) { Some(j) } else { slot_of(i) }
+                        })
+                        .collect()
+                });
+                out[q] = mapped.unwrap_or_else(|| own_matching(q));
             }
         }
         Ok(out)

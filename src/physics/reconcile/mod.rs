@@ -33,6 +33,7 @@ pub mod forward;
 pub mod locate;
 pub mod matching;
 pub mod plots;
+pub mod predicted;
 pub mod present;
 pub mod problem;
 pub mod report;

@@ -271,6 +271,19 @@ fn fit_singles(
     let problem = ctx.problem;
     let jobs: Vec<(usize, Candidate, &Vec<ParamDef>)> =
         applicable.iter().enumerate().flat_map(|(i, (c, forms))| forms.iter().map(move |p| (i, *c, p))).collect();
+    // the calibrated baseline can be trapped by the very physics it lacks (a soft bushing standing in for a tip mass
+    // puts k 30x below belief): a candidate started only there stays in that valley, so when the calibration moved
+    // an uncertain parameter more than 2x from the user's belief, the candidate is fitted from the belief as well
+    // (its own scan and refinement) and the lower chi2 kept
+    let n_base = problem.uncertain.len();
+    let belief: Vec<f64> = problem
+        .uncertain
+        .iter()
+        .zip(&base.fit.theta)
+        .map(|(u, t)| u.parameter.belief(&problem.records[0].bar, &problem.baseline).unwrap_or(*t))
+        .collect();
+    let far = |a: f64, b: f64| a > 0.0 && b > 0.0 && (a / b).ln().abs() > 2f64.ln();
+    let trapped = base.fit.theta.len() == n_base && belief.iter().zip(&base.fit.theta).any(|(b, t)| far(*b, *t));
     let done = AtomicUsize::new(0);
     let total = jobs.len().max(1);
     let fits: Vec<(usize, Candidate, Result<Fitted, ReconcileError>)> = jobs
@@ -283,11 +296,21 @@ fn fit_singles(
             // of one Levenberg–Marquardt step, so such forms scan 48 and refine the best three (one refinement from
             // the best scanned start lands in a neighbouring valley of a 4–5-dimensional cost too often)
             let cap = if params.len() > 3 { 48 } else { 12 };
-            let mut starts = start_grid(&base.fit.theta, &lists, cap);
-            let mut null = base.fit.theta.clone();
-            null.extend(params.iter().map(|p| p.null));
-            starts.insert(0, null);
-            let r = ctx.fit_model_keep(layout, &starts, true, if params.len() > 3 { 3 } else { 1 });
+            let keep = if params.len() > 3 { 3 } else { 1 };
+            let fit_from = |origin: &[f64]| {
+                let mut starts = start_grid(origin, &lists, cap);
+                let mut null = origin.to_vec();
+                null.extend(params.iter().map(|p| p.null));
+                starts.insert(0, null);
+                ctx.fit_model_keep(layout.clone(), &starts, true, keep)
+            };
+            let r = match (fit_from(&base.fit.theta), trapped) {
+                (Ok(a), true) => match fit_from(&belief) {
+                    Ok(b) if b.fit.chi2 < a.fit.chi2 => Ok(b),
+                    _ => Ok(a),
+                },
+                (r, _) => r,
+            };
             let k = done.fetch_add(1, Ordering::SeqCst) + 1;
             progress.report(0.15 + 0.6 * k as f64 / total as f64);
             (*i, *c, r)

@@ -103,12 +103,8 @@ fn noise_limited_retry(
     let f = force.samples_si();
     let y = response.samples_si();
     let onset = f.iter().enumerate().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?.0;
-    let mut sorted = y.clone();
-    let mid = sorted.len() / 2;
-    let centre = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
-    let mut dev: Vec<f64> = y.iter().map(|v| (v - centre).abs()).collect();
-    let mad = 1.4826 * *dev.select_nth_unstable_by(mid, f64::total_cmp).1;
-    if mad.is_nan() || mad <= 0.0 {
+    let (centre, mad) = super::stats::median_mad(&y)?;
+    if mad <= 0.0 {
         return None;
     }
     let last = (onset..y.len()).rev().find(|&i| (y[i] - centre).abs() > 5.0 * mad)?;

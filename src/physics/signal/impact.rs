@@ -46,7 +46,7 @@ use super::preprocess::{
     exponential_window_added_damping, find_pulses, force_window,
 };
 use super::spectrum::{Peak, real_fft};
-use super::stats::median;
+use super::stats::median_mad;
 use super::stiffness::stiffness_estimate;
 use super::types::{Channel, Frf, FrfKind, TimeSeries, Warning, WarningCode};
 
@@ -163,9 +163,7 @@ fn coherence_warning(
 
 /// Robust standard deviation of `x` (1.4826 × median absolute deviation from the median).
 fn robust_std(x: &[f64]) -> f64 {
-    let m = median(x).unwrap_or(0.0);
-    let dev: Vec<f64> = x.iter().map(|v| (v - m).abs()).collect();
-    1.4826 * median(&dev).unwrap_or(0.0)
+    median_mad(x).map_or(0.0, |(_, s)| s)
 }
 
 pub(crate) fn impact(

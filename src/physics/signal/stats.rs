@@ -21,6 +21,14 @@ pub fn median(values: &[f64]) -> Option<f64> {
     Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
 }
 
+/// Median and the normal-consistent median absolute deviation about it (1.4826 · MAD, the standard deviation of
+/// Gaussian data, robust to a decay or a hit in the record); `None` if empty or if any value is NaN.
+pub fn median_mad(values: &[f64]) -> Option<(f64, f64)> {
+    let m = median(values)?;
+    let dev: Vec<f64> = values.iter().map(|v| (v - m).abs()).collect();
+    Some((m, 1.4826 * median(&dev)?))
+}
+
 /// Arithmetic mean; 0 for an empty slice is never returned, `None` instead.
 pub fn mean(values: &[f64]) -> Option<f64> {
     if values.is_empty() { None } else { Some(values.iter().sum::<f64>() / values.len() as f64) }
@@ -231,6 +239,11 @@ mod tests {
         assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
         assert_eq!(median(&[]), None);
         assert!((rms(&[3.0, -3.0]).unwrap() - 3.0).abs() < 1e-15);
+        // one outlier moves neither: deviations 2, 1, 0, 1, 97 about 3 have median 1
+        let (m, s) = median_mad(&[1.0, 2.0, 3.0, 4.0, 100.0]).unwrap();
+        assert_eq!(m, 3.0);
+        assert!((s - 1.4826).abs() < 1e-15);
+        assert_eq!(median_mad(&[1.0, f64::NAN]), None);
     }
 
     #[test]
