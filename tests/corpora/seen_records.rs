@@ -1,7 +1,7 @@
-//! Known answers on single records of *seen* blind sets (the sixth run's, read after it): what the seventh freeze
-//! changed in the recording analysis, checked on the records that showed the need. The sets are regenerated from
-//! their seeds by the blind generator (deterministic), and one record of each is analysed through the job path
-//! (`recording_analysis`, as `boresim analyze` runs it). The truth is the generator's own (`truth.json`).
+//! Known answers on *seen* blind sets (the sixth run's and later ones, read after their runs): what later freezes
+//! changed, checked on the sets that showed the need. The sets are regenerated from their seeds by the blind generator
+//! (deterministic); single records are analysed through the job path (`recording_analysis`, as `boresim analyze` runs
+//! it), whole sets reconciled as the corpus does. The truth is the generator's own (`truth.json`).
 
 use crate::blind;
 
@@ -79,25 +79,39 @@ fn mirrored_sidebands_of_a_soft_friction_hit_are_one_mode() {
     assert!(warned, "{:?}", a["warnings"]);
 }
 
-#[test]
-fn a_direction_check_off_the_bars_range_does_not_fail_the_job() {
-    // clamp-mouth-spring set 5662557242915455472 of the seventh blind run failed as a job: the direction check put a
-    // candidate's fitted mouth land (hundreds of times the modulus) on the baseline calibrated at its bound, a
-    // Winkler modulus of 4e15 N/m² that the bar rejects; that check is now skipped, and the job answers
+/// Reconcile the whole blind set (`seed`, `effect`) as the corpus does.
+fn reconcile_set(seed: u64, effect: &'static str) -> crate::support::scoring::Outcome {
     let dir = tempfile::tempdir().expect("temp dir");
-    let seed = 5662557242915455472;
-    let truth =
-        blind::generate_set(seed, &blind::SetKind::Effect("clamp_mouth_spring"), dir.path()).expect("blind set");
+    let truth = blind::generate_set(seed, &blind::SetKind::Effect(effect), dir.path()).expect("blind set");
     let manifest: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("manifest.json")).unwrap()).unwrap();
     let files = DirResolver(dir.path().to_path_buf());
-    let out = crate::support::scoring::run_job(
+    crate::support::scoring::run_job(
         truth.effect.clone(),
         seed,
         truth.form.clone(),
         crate::support::adapter::reconcile_job(&manifest, ""),
         &files,
         std::time::Instant::now(),
-    );
+    )
+}
+
+#[test]
+fn a_direction_check_off_the_bars_range_does_not_fail_the_job() {
+    // clamp-mouth-spring set 5662557242915455472 of the seventh blind run failed as a job: the direction check put a
+    // candidate's fitted mouth land (hundreds of times the modulus) on the baseline calibrated at its bound, a
+    // Winkler modulus of 4e15 N/m² that the bar rejects; that check is now skipped, and the job answers
+    let out = reconcile_set(5662557242915455472, "clamp_mouth_spring");
     assert!(out.error.is_none(), "{:?}", out.error);
+}
+
+#[test]
+fn hits_of_one_configuration_are_matched_together() {
+    // machine-base set 16055589084737910407 of the ninth blind run (housing 2.13 kg at 1482 Hz): the soft hit at
+    // L/D 9.99 shows one mode fewer than the hard hit, was solved for one mode fewer, so the two were not pooled and
+    // its 22.4 kHz mode went to the 13.8 kHz model mode (chi2/n 1.6e4 at the true housing, missed); solved for the
+    // same modes, the hits are matched together and the housing is named
+    let out = reconcile_set(16055589084737910407, "machine_base_mode");
+    assert!(out.error.is_none(), "{:?}", out.error);
+    assert_eq!(out.chosen, vec!["machine_base_mode".to_string()], "{}", out.verdict);
 }
