@@ -14,10 +14,13 @@
 //! | `ClampMouthLand` | non-uniform clamp: a stiffer land of the bushing at the mouth (two segments) | l [m], k_land/k |
 //! | `ClampMouthSpring` | rotational spring at the clamp mouth (Winkler: added; rigid clamp: replaces the rigid rotation) | k_r [N·m/rad] |
 //! | `MachineBaseMode` | the clamp carried by a base mass on a spring (turret/machine mode), coupled substructure; a second form also rocks about the mouth | f_b [Hz], m_b [kg], ζ_b (+ f_r [Hz], J_b [kg·m²]) |
-//! | `AmplitudeDependentDamping` | friction: ζ_k = ζ_k0 + γ·X_k, X_k the mode's displacement amplitude at the sensor | γ [1/m] |
+//! | `AmplitudeDependentDamping` | friction, as forms ([`Friction`]): micro-slip ζ_k = ζ_k0 + γ·X_k (X_k the mode's displacement amplitude at the sensor); dry friction ζ_k0 + c/X_k; one modal force F on every mode; one force F_j per mode (a joint's friction projected on each mode) | γ [1/m]; c [m]; F [N/√kg]; F_1…F_m |
 //! | `HollowWithBalls` | the bar is bored (cavity geometry in the options; a second form fits the bore's length) and carries lumped ball masses | d_i [m], (ℓ [m],) fill [-] |
 //! | `SensorResonance` | mounted-accelerometer resonance, gain 1/|1 − r² + 2iζ_s r| on the response | f_s [Hz] |
 //! | `AntiAliasFilter` | a Butterworth low-pass on the response channel only; its order unknown (2, 4, 6 and 8 fitted as forms) unless the options fix it | f_c [Hz] |
+
+use super::friction::{COULOMB_MODE_FORCE, COULOMB_PER_MODE_FIRST};
+pub use super::friction::{FRICTION_MODES_MAX, Friction};
 
 /// How a bounded parameter is searched: on a linear or a logarithmic axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -115,6 +118,8 @@ pub struct CandidateContext {
     pub cavity_length_m: f64,
     /// Butterworth orders the undeclared low-pass is fitted with, one form each (the options' order, or 2, 4, 6, 8).
     pub anti_alias_orders: Vec<u32>,
+    /// Measured modes (by number within a record) that carry damping features: the per-mode friction form's forces.
+    pub friction_modes: usize,
 }
 
 /// The undeclared low-pass's cut-off parameter, one name per Butterworth order (the form carries its order in its
@@ -133,70 +138,6 @@ const ANTI_ALIAS_CUTOFF: [&str; 8] = [
 /// The Butterworth order of an anti-alias form's cut-off parameter (4 for an unknown name).
 fn anti_alias_order_of(name: Option<&str>) -> u32 {
     name.and_then(|n| ANTI_ALIAS_CUTOFF.iter().position(|x| *x == n)).map_or(4, |i| i as u32 + 1)
-}
-
-/// The form of amplitude-dependent damping, as an addition to a mode's viscous ζ₀ at displacement amplitude X (at the
-/// sensor): micro-slip that grows with amplitude, or dry (Coulomb) friction that loses a constant amplitude per cycle
-/// (its equivalent viscous ratio falls as 1/X, and a decay ends in finite time).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Friction {
-    /// ζ = ζ₀ + γ·X, γ [1/m].
-    Linear { gain_per_m: f64 },
-    /// ζ = ζ₀ + c/X, c [m] (the amplitude lost per cycle is 2πc).
-    Coulomb { amplitude_m: f64 },
-    /// Dry friction of one constant force F [N/√kg] on every mode's mass-normalised coordinate, at every
-    /// configuration: for mode shape Φ(sensor) and ω it is [`Friction::Coulomb`] with c = 2F|Φ(sensor)|/(πω²)
-    /// (energy lost per cycle 4FQ against 2πζω²Q²). Resolve it per mode with [`Friction::for_mode`].
-    CoulombModal { force_n_per_sqrt_kg: f64 },
-}
-
-impl Friction {
-    /// The form at one mode with |Φ(sensor)| `sensor_shape` [1/√kg] and natural frequency `omega` [rad/s]: the
-    /// modal-force form becomes its decrement there; the other forms are the same at every mode.
-    pub fn for_mode(self, sensor_shape: f64, omega: f64) -> Friction {
-        match self {
-            Friction::CoulombModal { force_n_per_sqrt_kg: f } => Friction::Coulomb {
-                amplitude_m: 2.0 * f * sensor_shape.abs() / (std::f64::consts::PI * omega * omega).max(1e-300),
-            },
-            other => other,
-        }
-    }
-
-    /// The friction term at displacement amplitude `x_m` (a modal-force form must be resolved first: it adds 0).
-    pub fn at(&self, x_m: f64) -> f64 {
-        match *self {
-            Friction::Linear { gain_per_m } => gain_per_m * x_m,
-            Friction::Coulomb { amplitude_m } => amplitude_m / x_m.max(1e-300),
-            Friction::CoulombModal { .. } => 0.0,
-        }
-    }
-
-    /// The equivalent viscous damping ratio of a whole decay from initial amplitude `x0_m` (the ratio with the same
-    /// ∫X dt, which sets the FRF peak): micro-slip γX₀ / ln(1 + γX₀/ζ₀); Coulomb ζ₀X₀ / (X₀ − (c/ζ₀) ln(1 + ζ₀X₀/c)).
-    pub fn effective(&self, zeta0: f64, x0_m: f64) -> f64 {
-        match *self {
-            Friction::Linear { gain_per_m } => {
-                let g = gain_per_m * x0_m;
-                if !(g.is_finite() && g > 1e-9 * zeta0) {
-                    return zeta0;
-                }
-                g / (1.0 + g / zeta0).ln()
-            }
-            Friction::Coulomb { amplitude_m: c } => {
-                if !(c.is_finite() && c > 0.0 && x0_m > 0.0) {
-                    return zeta0;
-                }
-                let u = zeta0 * x0_m / c;
-                if u < 1e-6 {
-                    // pure Coulomb limit: ζ_eff = 2c/X₀ (first-order correction in u)
-                    return 2.0 * c / x0_m * (1.0 + u / 3.0);
-                }
-                let den = x0_m - (c / zeta0) * u.ln_1p();
-                if den <= 0.0 { 2.0 * c / x0_m } else { zeta0 * x0_m / den }
-            }
-            Friction::CoulombModal { .. } => zeta0,
-        }
-    }
 }
 
 /// The extension a candidate (or a pair) makes to the baseline; `None`/`false` = not extended.
@@ -615,7 +556,15 @@ impl Candidate {
             starts: log_starts(f_min, f_max, 5),
             null: f_min,
         }];
-        Ok(vec![first, coulomb, modal])
+        // the joint's force projects onto each mode by its shape there: one force per mode that shows damping
+        let per_mode: Vec<ParamDef> = COULOMB_MODE_FORCE[..c.friction_modes.min(FRICTION_MODES_MAX)]
+            .iter()
+            .map(|&name| ParamDef { name, ..modal[0].clone() })
+            .collect();
+        if per_mode.len() < 2 {
+            return Ok(vec![first, coulomb, modal]);
+        }
+        Ok(vec![first, coulomb, modal, per_mode])
     }
 
     /// Add this candidate's physics with parameter `values` (in the order of [`Candidate::parameters`]) to `ext`.
@@ -643,6 +592,13 @@ impl Candidate {
                 ext.friction = Some(match form {
                     Some("coulomb_amplitude_m") => Friction::Coulomb { amplitude_m: v(0) },
                     Some("coulomb_modal_force_n_per_sqrt_kg") => Friction::CoulombModal { force_n_per_sqrt_kg: v(0) },
+                    Some(COULOMB_PER_MODE_FIRST) => {
+                        let mut forces = [0.0; FRICTION_MODES_MAX];
+                        for (k, f) in forces.iter_mut().enumerate().take(params.len()) {
+                            *f = v(k);
+                        }
+                        Friction::CoulombPerMode { forces }
+                    }
                     _ => Friction::Linear { gain_per_m: v(0) },
                 })
             }
@@ -743,6 +699,15 @@ impl Candidate {
                          damping rises as the vibration dies out and is higher after a softer hit",
                         v(0)
                     )
+                } else if form == Some(COULOMB_PER_MODE_FIRST) {
+                    let forces: Vec<String> =
+                        (0..params.len()).map(|k| format!("mode {}: {:.3e}", k + 1, v(k))).collect();
+                    format!(
+                        "dry (Coulomb) friction at a joint: a constant force on each mode's mass-normalised \
+                         coordinate ({} N/√kg), each the same at every overhang (each cycle loses 4F/ω² of the modal \
+                         amplitude): damping rises as the vibration dies out and is higher after a softer hit",
+                        forces.join(", ")
+                    )
                 } else if form == Some("coulomb_amplitude_m") {
                     format!(
                         "dry (Coulomb) friction: each cycle loses a constant {:.3} nm of the mode's amplitude at the \
@@ -791,20 +756,13 @@ mod tests {
     }
 
     #[test]
-    fn a_modal_friction_force_is_the_decrement_of_its_energy_balance() {
-        // x'' + 2ζωx' + ω²x = −F sign(x'): per cycle friction takes 4FQ, viscous 2πζω²Q², so ζ_eq = 2F/(πω²Q); at the
-        // sensor X = |Φ|Q, hence c = 2F|Φ|/(πω²) and ζ_eq = c/X
-        let (f, phi, w) = (0.3, -2.5, 2.0 * std::f64::consts::PI * 700.0);
-        let Friction::Coulomb { amplitude_m: c } = Friction::CoulombModal { force_n_per_sqrt_kg: f }.for_mode(phi, w)
-        else {
-            panic!("not resolved")
-        };
-        let q = 1e-5;
-        let zeta_eq = 2.0 * f / (std::f64::consts::PI * w * w * q);
-        assert!((Friction::Coulomb { amplitude_m: c }.at(phi.abs() * q) / zeta_eq - 1.0).abs() < 1e-12);
-        // the other forms are the same at every mode
-        let lin = Friction::Linear { gain_per_m: 3.0 };
-        assert_eq!(lin.for_mode(phi, w), lin);
+    fn the_per_mode_friction_form_gives_each_mode_its_force() {
+        let p = [param(COULOMB_MODE_FORCE[0]), param(COULOMB_MODE_FORCE[1])];
+        let mut ext = Extension::default();
+        Candidate::AmplitudeDependentDamping.extend(&mut ext, &p, &[0.4, 0.02], CavityGeometry::default());
+        assert_eq!(ext.friction, Some(Friction::CoulombPerMode { forces: [0.4, 0.02, 0.0] }));
+        let words = Candidate::AmplitudeDependentDamping.explain(&p, &[0.4, 0.02]);
+        assert!(words.contains("mode 1: 4.000e-1") && words.contains("mode 2: 2.000e-2"), "{words}");
     }
 
     #[test]

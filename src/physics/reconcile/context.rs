@@ -8,7 +8,8 @@
 //! rest and predicts them; the held-out RMS is the RMS of those normalised prediction errors over all groups. A
 //! configuration's own damping ratios are nuisance parameters: in its held-out prediction they are profiled on its
 //! own damping features, so what is scored is the damping *pattern* inside it (between hits, over a decay), which is
-//! all a model can predict.
+//! all a model can predict. Each held-out error is studentised: divided by √(σ² + the prediction's own variance),
+//! the latter J_i C J_iᵀ from the training features (see [`studentised`]).
 //!
 //! Parallel work (folds, Jacobian columns) is collected in index order, so results are identical for any number of
 //! threads.
@@ -168,6 +169,9 @@ impl Context<'_> {
             return Ok((Vec::new(), 0));
         }
         let mut u = full.u.clone();
+        // the prediction's own variance per kept feature (in σ² of that feature), J_i A⁻¹ J_iᵀ over the informed
+        // parameters: a held-out error is scored against measurement and prediction uncertainty together
+        let mut spread = vec![0.0; keep.len()];
         if let Some(j) = &full.jacobian {
             let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
             let mut b = nalgebra::DVector::<f64>::zeros(n);
@@ -182,6 +186,14 @@ impl Context<'_> {
             }
             let svd = a.svd(true, true);
             let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
+            if smax > 0.0
+                && let Ok(cov) = svd.clone().pseudo_inverse(smax * 1e-12)
+            {
+                for (s, &i) in spread.iter_mut().zip(&keep) {
+                    let row: Vec<f64> = j.row(i).iter().copied().collect();
+                    *s = prediction_variance(&row, &cov, &informed);
+                }
+            }
             if smax > 0.0
                 && let Ok(mut delta) = svd.solve(&b, smax * 1e-12)
             {
@@ -204,7 +216,8 @@ impl Context<'_> {
         }
         let predict = self.evaluator(layout.clone(), target);
         let r = predict.residuals(&theta, &full.matching, &keep)?;
-        Ok((keep.into_iter().zip(r).collect(), predict.solves()))
+        let studentised = r.iter().zip(&spread).map(|(&r, &v)| studentised(r, v));
+        Ok((keep.into_iter().zip(studentised).collect(), predict.solves()))
     }
 
     fn fold(
@@ -236,6 +249,26 @@ impl Context<'_> {
         let r = predict.residuals(&fit.theta, &full.matching, &keep)?;
         Ok((keep.into_iter().zip(r).collect(), eval.solves() + predict.solves()))
     }
+}
+
+/// J_i C J_iᵀ over the informed parameters: the variance of a held-out prediction in units of its feature's σ², for
+/// the feature's Jacobian row `row` (d residual / d u) and the training fit's covariance `cov` of u (ridge included).
+fn prediction_variance(row: &[f64], cov: &nalgebra::DMatrix<f64>, informed: &[bool]) -> f64 {
+    let mut v = 0.0;
+    for (k, a) in row.iter().enumerate().filter(|(k, _)| informed[*k]) {
+        for (l, b) in row.iter().enumerate().filter(|(l, _)| informed[*l]) {
+            v += a * cov[(k, l)] * b;
+        }
+    }
+    v.max(0.0)
+}
+
+/// A held-out prediction error `r` (in σ of the measurement) over the total standard deviation of measurement and
+/// prediction, `v` the prediction's variance from [`prediction_variance`]: the studentised (predictive) residual.
+/// A model whose training data leave a parameter loose predicts with that looseness; scoring its error against the
+/// measurement's σ alone would call a wide prediction wrong by the width it openly has.
+fn studentised(r: f64, v: f64) -> f64 {
+    r / (1.0 + v.max(0.0)).sqrt()
 }
 
 /// The groups of features held out together, and the rule in words.
@@ -290,5 +323,30 @@ pub fn validation_groups(problem: &ReconcileProblem, set: &FeatureSet) -> (Vec<V
                 format!("hold-out: records {} are predicted by the model fitted on the others", names.join(", ")),
             )
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_held_out_error_counts_against_measurement_and_prediction_spread() {
+        // one parameter u, residuals r_i = x_i·(u − u*) in σ: training curvature Σx² plus the unit ridge gives
+        // var(u) = 1/(Σx² + 1), so a held-out feature of slope x_h predicts with variance x_h²/(Σx² + 1)
+        let train = [2.0, -1.0, 0.5];
+        let curvature: f64 = train.iter().map(|x| x * x).sum::<f64>() + 1.0;
+        let cov = nalgebra::DMatrix::from_element(1, 1, 1.0 / curvature);
+        let v = prediction_variance(&[3.0], &cov, &[true]);
+        assert!((v - 9.0 / curvature).abs() < 1e-12, "{v}");
+        // an uninformed parameter adds no spread (it is held fixed and its features are not scored)
+        assert_eq!(prediction_variance(&[3.0], &cov, &[false]), 0.0);
+        // a 4σ miss predicted with a spread of √15 σ of its own is a miss of one total standard deviation (√(1 + 15))
+        assert!((studentised(4.0, 15.0) - 1.0).abs() < 1e-12);
+        assert_eq!(studentised(-2.0, 0.0), -2.0);
+        // a cross term: two informed parameters with correlated training errors
+        let cov = nalgebra::DMatrix::from_row_slice(2, 2, &[0.5, -0.25, -0.25, 0.5]);
+        let v = prediction_variance(&[1.0, 1.0], &cov, &[true, true]);
+        assert!((v - 0.5).abs() < 1e-12, "{v}");
     }
 }

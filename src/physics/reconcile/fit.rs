@@ -176,7 +176,7 @@ pub fn fit_once(
         if let Some(e) = p.error.take() {
             return Err(e);
         }
-        let lm = LevenbergMarquardt::new().with_ftol(1e-5).with_xtol(1e-5).with_gtol(1e-10).with_patience(patience);
+        let lm = LevenbergMarquardt::new().with_ftol(1e-5).with_xtol(1e-10).with_gtol(1e-10).with_patience(patience);
         let (solved, report) = lm.minimize(p);
         p = solved;
         termination = format!("{:?}", report.termination);

@@ -609,20 +609,20 @@ impl<'a> Evaluator<'a> {
         friction: Option<Friction>,
     ) -> f64 {
         let friction =
-            friction.map(|fr| fr.for_mode(p.sensor_shape[j], 2.0 * std::f64::consts::PI * p.frequency_hz[j]));
+            friction.map(|fr| fr.for_mode(j, p.sensor_shape[j], 2.0 * std::f64::consts::PI * p.frequency_hz[j]));
         match (f.kind, friction) {
             (FeatureKind::Damping, _) => self.effective_damping(p, f.record, j, z0, friction),
             (FeatureKind::DampingLevel { displacement_m, inverse_mean_per_m }, Some(fr)) => match fr {
                 Friction::Linear { gain_per_m } => z0 + gain_per_m * displacement_m,
                 Friction::Coulomb { amplitude_m } => z0 + amplitude_m * inverse_mean_per_m,
                 // resolved above
-                Friction::CoulombModal { .. } => z0,
+                Friction::CoulombModal { .. } | Friction::CoulombPerMode { .. } => z0,
             },
             (FeatureKind::DampingLevel { .. }, None) => z0,
             (FeatureKind::DampingSlope { inverse_slope }, Some(fr)) => match fr {
                 Friction::Linear { gain_per_m } => gain_per_m,
                 Friction::Coulomb { amplitude_m } => amplitude_m * inverse_slope,
-                Friction::CoulombModal { .. } => 0.0,
+                Friction::CoulombModal { .. } | Friction::CoulombPerMode { .. } => 0.0,
             },
             (FeatureKind::DampingSlope { .. }, None) => 0.0,
             _ => z0,
@@ -726,7 +726,7 @@ impl<'a> Evaluator<'a> {
     ) -> f64 {
         let Some(fr) = friction else { return z0 };
         let w = 2.0 * std::f64::consts::PI * p.frequency_hz[j];
-        let fr = fr.for_mode(p.sensor_shape[j], w);
+        let fr = fr.for_mode(j, p.sensor_shape[j], w);
         let Some(fh) = self.measured[record].pulse_spectrum(p.frequency_hz[j]) else { return z0 };
         let x0 = p.modal_constant[j].abs() * fh / w;
         if !(x0.is_finite() && x0 > 0.0) {

@@ -30,6 +30,7 @@ pub mod discriminate;
 pub mod features;
 pub mod fit;
 pub mod forward;
+pub mod friction;
 pub mod locate;
 pub mod matching;
 pub mod plots;

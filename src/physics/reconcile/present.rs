@@ -173,7 +173,7 @@ fn make_plots(
                 let j = fa.fit.matching[r][0];
                 // a modal-force friction is a decrement only at one mode of one overhang
                 let added = friction.map_or(0.0, |fr| {
-                    fr.for_mode(pa[r].sensor_shape[j], 2.0 * std::f64::consts::PI * pa[r].frequency_hz[j]).at(xd)
+                    fr.for_mode(j, pa[r].sensor_shape[j], 2.0 * std::f64::consts::PI * pa[r].frequency_hz[j]).at(xd)
                 });
                 dpts.push(DampingPoint {
                     record: problem.records[r].name.clone(),

@@ -123,6 +123,13 @@ pub(crate) fn candidate_context(
         suspicious_hz: persistent_then_suspicious(measured, set, &base.residuals),
         cavity_length_m: problem.options.cavity.length_m,
         anti_alias_orders: problem.options.anti_alias_order.map_or_else(|| vec![2, 4, 6, 8], |n| vec![n]),
+        friction_modes: set
+            .features
+            .iter()
+            .filter(|f| f.kind.is_damping_level())
+            .map(|f| f.mode + 1)
+            .max()
+            .unwrap_or(0),
     }
 }
 
