@@ -26,12 +26,12 @@ use support::adapter::reconcile_job;
 use support::scoring::{Outcome, run_job, table};
 
 /// The master seed of the blind corpus: the first 64 bits of the id of the commit that froze the rule,
-/// 4ed431206dbd2fe6 (README, "Tenth blind run"). The first nine blind corpora (seeds 0xbae7_ea24_3eb5_cd88,
+/// ce89aa05a23460dd (README, "Eleventh blind run"). The first ten blind corpora (seeds 0xbae7_ea24_3eb5_cd88,
 /// 0x39ba_53bf_5579_d107, 0x4c26_e740_0d41_4515, 0x5e79_2592_b3eb_8ef1, 0x5a67_a5d6_9eb2_5682, 0x889e_f6fa_fac3_3cf7,
-/// 0x2e75_9d51_c5d9_9bd7, 0x7394_24d8_4387_c540 and 0x1f63_3ab4_0d3c_891c, rules frozen in bae7ea24, 39ba53bf,
-/// 4c26e740, 5e792592, 5a67a5d6, 889ef6fa, 2e759d51, 739424d8 and 1f633ab4) are seen: they became development data
-/// for the later freezes.
-const MASTER_SEED: Option<u64> = Some(0x4ed4_3120_6dbd_2fe6);
+/// 0x2e75_9d51_c5d9_9bd7, 0x7394_24d8_4387_c540, 0x1f63_3ab4_0d3c_891c and 0x4ed4_3120_6dbd_2fe6, rules frozen in
+/// bae7ea24, 39ba53bf, 4c26e740, 5e792592, 5a67a5d6, 889ef6fa, 2e759d51, 739424d8, 1f633ab4 and 4ed43120) are seen:
+/// they became development data for the later freezes.
+const MASTER_SEED: Option<u64> = Some(0xce89_aa05_a234_60dd);
 
 const EFFECTS: [&str; 10] = [
     "timoshenko",
@@ -99,16 +99,17 @@ fn blind_corpus_names_the_effects_and_keeps_controls_clean() {
     let wrong_rate = wrong as f64 / effect_sets.max(1) as f64;
     let controls = outcomes.len() - effect_sets;
     // The target is ≥ 85 % named, ≤ 5 % wrong alone, every control clean. The one run of this corpus after
-    // its freeze (4ed43120; full corpus, README and tests/data/blind-run/freeze-4ed43120.txt) came out at 24/30 =
-    // 80.0 % named, 1/30 wrong alone (3.3 %), 6/6 controls clean; on the CI part 9/10 named, 0 wrong alone, 6/6
-    // clean. These floors guard that measured level against regressions; the named target is not met.
+    // its freeze (ce89aa05; full corpus, README and tests/data/blind-run/freeze-ce89aa05.txt) came out at 23/30 =
+    // 76.7 % named, 1/30 wrong alone (3.3 %), 6/6 controls clean; on the CI part 7/10 named, 1 wrong alone (the
+    // Timoshenko set named as a sensor resonance with a tip mass), 6/6 clean. These floors guard that measured level
+    // against regressions; the named target is not met.
     if only.is_some() || rerun.is_some() {
         return;
     }
     if full {
         assert!(outcomes.len() >= 30 && controls >= 6, "{} sets with {controls} controls", outcomes.len());
     }
-    let (min_named, max_wrong) = if full { (0.80, 1) } else { (0.90, 0) };
+    let (min_named, max_wrong) = if full { (0.76, 1) } else { (0.70, 1) };
     assert!(named >= min_named, "named {:.1} % < {:.0} %", 100.0 * named, 100.0 * min_named);
     assert!(wrong <= max_wrong, "wrong alone {wrong} ({:.1} %) > {max_wrong}", 100.0 * wrong_rate);
     // the six controls are the same in both parts; all six came out clean
