@@ -4,9 +4,9 @@
 
 use crate::common;
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use common::{Backend, TestDb, TestServer, modal_job};
+use common::{Backend, TestDb, TestServer, modal_job, upload_file};
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 
@@ -349,5 +349,99 @@ async fn read_keys_guard_jobs_results_and_uploads() {
     for open in ["/healthz", "/metrics", "/openapi.json"] {
         assert_eq!(get(open.to_owned(), None).await.unwrap().status(), 200, "{open}");
     }
+    s.stop().await;
+}
+
+/// Issue 12: uploads are hashed and recordings parsed and validated off the async threads. The server here shares a
+/// single async thread with its client (a current-thread runtime), so a handler doing that work on it would stall
+/// every other request until it finished. While a 40 MB recording is uploaded and then validated at submission
+/// (each taking far longer than a `/healthz` round trip), `/healthz` is polled: it must keep answering during both,
+/// and during the submission never wait as long as the parsing takes (checked to fail with the parse moved back
+/// onto the async thread).
+#[tokio::test(flavor = "current_thread")]
+async fn healthz_answers_while_a_large_upload_is_hashed_and_parsed() {
+    use std::fmt::Write as _;
+    let db = TestDb::new(Backend::Sqlite).await;
+    // no job workers: the queued analysis is not the point, only the request path is
+    let s = TestServer::start(&db, &["--worker-threads", "0"]).await;
+    // a hammer record at 51.2 kHz, 40 s: a 0.2 ms half-sine hit of 100 N and a decaying 900 Hz response
+    let fs = 51_200.0;
+    let mut csv = String::from("time_s,force_N,accel_m_s2\n");
+    for i in 0..2_048_000usize {
+        let t = i as f64 / fs;
+        let f =
+            if (0.01..0.0102).contains(&t) { 100.0 * (std::f64::consts::PI * (t - 0.01) / 2e-4).sin() } else { 0.0 };
+        let tau = (t - 0.01).max(0.0);
+        let a = if t >= 0.01 { 50.0 * (-0.005 * 2.0 * std::f64::consts::PI * 900.0 * tau).exp() } else { 0.0 }
+            * (2.0 * std::f64::consts::PI * 900.0 * tau).sin();
+        writeln!(csv, "{t:.6},{f:.4},{a:.4}").unwrap();
+    }
+    let bytes = csv.into_bytes();
+    assert!(bytes.len() > 40_000_000, "{} bytes", bytes.len());
+    // polls /healthz until `done` is set; returns how many 200s came back meanwhile and the longest wait for one
+    let poll = |done: std::sync::Arc<std::sync::atomic::AtomicBool>| {
+        let (client, url) = (s.client.clone(), s.url("/healthz"));
+        async move {
+            let (mut ok, mut last, mut gap) = (0usize, Instant::now(), Duration::ZERO);
+            while !done.load(std::sync::atomic::Ordering::SeqCst) {
+                if client.get(&url).send().await.is_ok_and(|r| r.status() == 200) {
+                    ok += 1;
+                    gap = gap.max(last.elapsed());
+                    last = Instant::now();
+                }
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+            (ok, gap.max(last.elapsed()))
+        }
+    };
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let up = {
+        let (done, bytes, s) = (done.clone(), &bytes, &s);
+        async move {
+            let r = upload_file(s, "big.csv", bytes).await;
+            done.store(true, std::sync::atomic::Ordering::SeqCst);
+            r
+        }
+    };
+    let ((status, doc), during_upload) = tokio::join!(up, poll(done.clone()));
+    assert_eq!(status, 201, "{doc}");
+    let id = doc["id"].as_str().unwrap().to_owned();
+    let job = json!({
+        "kind": "recording_analysis",
+        "recordings": [{
+            "file": format!("upload:{id}"), "format": "csv", "time_column": "time_s",
+            "channels": [
+                {"column": "force_N", "quantity": "force", "unit": "N"},
+                {"column": "accel_m_s2", "quantity": "acceleration", "unit": "m/s2"}
+            ]
+        }]
+    });
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let t = Instant::now();
+    let sub = {
+        let (done, job, s) = (done.clone(), &job, &s);
+        async move {
+            let r = s.post_json("/v1/jobs", job).await;
+            done.store(true, std::sync::atomic::Ordering::SeqCst);
+            let status = r.status().as_u16();
+            (status, r.json::<Value>().await.unwrap())
+        }
+    };
+    let ((status, answer), during_submission) = tokio::join!(sub, poll(done.clone()));
+    let submission = t.elapsed();
+    assert_eq!(status, 202, "{answer}");
+    println!(
+        "healthz during the upload: {during_upload:?}; during the {submission:?} submission: {during_submission:?}"
+    );
+    assert!(during_upload.0 >= 3, "/healthz answered {} times during the upload", during_upload.0);
+    // Parsing the recording is most of the submission (measured: 2.0 s of 2.2 s when it was done on the async
+    // thread, when /healthz waited 2.0 s for an answer; off it the longest wait was 62 ms of 2.8 s): a wait of a
+    // third of the submission means the async thread was blocked.
+    let (answers, longest) = during_submission;
+    assert!(
+        answers >= 3 && longest < submission / 3,
+        "/healthz answered {answers} times during the {submission:?} submission that parsed the recording, the \
+         longest wait {longest:?}: the request path blocked the async thread"
+    );
     s.stop().await;
 }
