@@ -16,8 +16,12 @@
 //! * Claims set `lease_owner`/`lease_expires_at`; workers renew leases with heartbeats (which also carry progress
 //!   and read the cancel flag); an expired lease returns the job or part to the queue (`requeue_expired`).
 //!
-//! Timestamps are milliseconds since the Unix epoch (`BIGINT`): SQLite takes them from this process's clock,
-//! PostgreSQL from the database's clock, so that worker hosts with skewed clocks still agree on lease expiry.
+//! Timestamps are milliseconds since the Unix epoch (`BIGINT`): SQLite takes them from this machine's clock (in SQL,
+//! `unixepoch('now', 'subsec')`, or in Rust, the same clock: the database is embedded), PostgreSQL from the database's
+//! clock, so that worker hosts with skewed clocks still agree on lease expiry.
+//!
+//! The logic both backends share is written once (`shared.rs`, `store_impl!`); each backend keeps only its pools,
+//! its write transaction, submission and the claim.
 
 /// `SELECT <the columns of JobRow> FROM jobs <rest>`, for both backends.
 macro_rules! select_jobs {
@@ -30,6 +34,8 @@ macro_rules! select_jobs {
     };
 }
 
+#[macro_use]
+mod shared;
 pub mod postgres;
 pub mod sqlite;
 
@@ -424,6 +430,51 @@ pub fn redact_url(url: &str) -> String {
 /// Milliseconds since the Unix epoch from this process's clock.
 pub(crate) fn now_ms() -> i64 {
     chrono::Utc::now().timestamp_millis()
+}
+
+/// The `JobErrorDoc` of a job that lost its worker `max_attempts` times.
+pub(crate) fn abandoned_error(max_attempts: u32) -> String {
+    serde_json::json!({
+        "code": "abandoned",
+        "message": format!("the job lost its worker {max_attempts} times (crash, kill or lost lease); \
+                            it is not retried again"),
+    })
+    .to_string()
+}
+
+/// A claimed unit from its row.
+fn claim(key: UnitKey, kind: String, input: String, parts_total: i64) -> Claim {
+    Claim { key, kind, input, parts_total: u64::try_from(parts_total).unwrap_or(1) }
+}
+
+/// A part index as the databases store it.
+fn idx_i64(idx: u64) -> i64 {
+    i64::try_from(idx).unwrap_or(i64::MAX)
+}
+
+/// A conditional update on a unit's lease: it counted when it changed one row, else the lease was lost.
+fn recorded(rows: u64) -> Completion {
+    if rows == 1 { Completion::Recorded } else { Completion::LeaseLost }
+}
+
+pub(crate) fn parse_id(s: &str) -> Result<Uuid, StoreError> {
+    Uuid::parse_str(s).map_err(|e| StoreError::Corrupt(format!("job id {s:?}: {e}")))
+}
+
+pub(crate) fn stats_from(jobs: Vec<(String, i64)>, parts: Vec<(String, i64)>) -> QueueStats {
+    let count = |n: i64| u64::try_from(n).unwrap_or(0);
+    QueueStats {
+        jobs_by_status: jobs.into_iter().filter_map(|(s, n)| JobStatusKind::parse(&s).map(|k| (k, count(n)))).collect(),
+        parts_queued: parts.iter().filter(|(s, _)| s == "queued").map(|(_, n)| count(*n)).sum(),
+        parts_running: parts.iter().filter(|(s, _)| s == "running").map(|(_, n)| count(*n)).sum(),
+    }
+}
+
+/// `Ok` when every embedded migration is among the applied versions.
+pub(crate) fn missing_migrations(m: &sqlx::migrate::Migrator, applied: &[i64]) -> Result<(), String> {
+    let missing: Vec<String> =
+        m.iter().filter(|mig| !applied.contains(&mig.version)).map(|mig| mig.version.to_string()).collect();
+    if missing.is_empty() { Ok(()) } else { Err(format!("not applied: {}", missing.join(", "))) }
 }
 
 #[cfg(test)]
