@@ -321,7 +321,8 @@ macro_rules! store_impl {
                                 .bind(&w.worker_id)
                                 .fetch_optional(&mut *tx)
                                 .await?;
-                                BeatAck { key: b.key, alive: cancel.is_some(), cancel_requested: cancel.unwrap_or(false) }
+                                let alive = cancel.is_some();
+                                BeatAck { key: b.key, alive, cancel_requested: cancel.unwrap_or(false) }
                             }
                             UnitKey::Part(_, idx) => {
                                 let renewed = sqlx::query(concat!(
@@ -384,7 +385,10 @@ macro_rules! store_impl {
                             .rows_affected();
                             if n == 1 {
                                 // the merged result holds everything the parts did
-                                sqlx::query("DELETE FROM job_parts WHERE job_id = $1").bind(&id).execute(&mut *tx).await?;
+                                sqlx::query("DELETE FROM job_parts WHERE job_id = $1")
+                                    .bind(&id)
+                                    .execute(&mut *tx)
+                                    .await?;
                             }
                             super::recorded(n)
                         }
