@@ -21,7 +21,7 @@ use tokio::sync::{Notify, Semaphore, oneshot, watch};
 use tokio::task::JoinHandle;
 use uuid::Uuid;
 
-use super::dto::api::JobErrorDoc;
+use super::dto::api::{JobErrorCode, JobErrorDoc};
 use super::dto::problem::FieldErrorDoc;
 use super::dto::{JobDocument, JobResultDoc, PartResultDoc, job_error_pointer, to_spec};
 use super::finite::first_non_finite;
@@ -41,11 +41,30 @@ pub struct WorkerOptions {
     pub max_attempts: u32,
 }
 
-/// Why a running unit was asked to stop.
-const STOP_NONE: u8 = 0;
-const STOP_USER: u8 = 1;
-const STOP_LEASE_LOST: u8 = 2;
-const STOP_SHUTDOWN: u8 = 3;
+/// Why a running unit was asked to stop (kept in an `AtomicU8` as its discriminant).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+enum Stop {
+    /// Not asked to stop.
+    No = 0,
+    /// The user cancelled the job.
+    User = 1,
+    /// Another worker holds the unit now: its result must not be recorded.
+    LeaseLost = 2,
+    /// This server shuts down: the unit is released for another worker.
+    Shutdown = 3,
+}
+
+impl Stop {
+    fn from_u8(v: u8) -> Stop {
+        match v {
+            1 => Stop::User,
+            2 => Stop::LeaseLost,
+            3 => Stop::Shutdown,
+            _ => Stop::No,
+        }
+    }
+}
 
 /// Shared state of one running unit.
 struct Running {
@@ -55,13 +74,13 @@ struct Running {
 }
 
 impl Running {
-    fn stop(&self, why: u8) {
+    fn stop(&self, why: Stop) {
         // the first reason wins: a lost lease must not be turned into a user cancel later
-        let _ = self.why.compare_exchange(STOP_NONE, why, Ordering::SeqCst, Ordering::SeqCst);
+        let _ = self.why.compare_exchange(Stop::No as u8, why as u8, Ordering::SeqCst, Ordering::SeqCst);
         self.cancel.cancel();
     }
-    fn why(&self) -> u8 {
-        self.why.load(Ordering::SeqCst)
+    fn why(&self) -> Stop {
+        Stop::from_u8(self.why.load(Ordering::SeqCst))
     }
 }
 
@@ -151,7 +170,7 @@ impl Worker {
     pub fn cancel_local(&self, job: Uuid) {
         for (key, r) in self.shared.running().iter() {
             if key.job_id() == job {
-                r.stop(STOP_USER);
+                r.stop(Stop::User);
             }
         }
     }
@@ -186,7 +205,7 @@ impl Worker {
         }
         let left: Vec<(UnitKey, Arc<Running>)> = self.shared.running().iter().map(|(k, r)| (*k, r.clone())).collect();
         for (key, r) in &left {
-            r.stop(STOP_SHUTDOWN);
+            r.stop(Stop::Shutdown);
             if let Err(e) = self.shared.store.release(&self.shared.lease, *key).await {
                 tracing::warn!(?key, error = %e, "could not release a lease; it will expire instead");
             }
@@ -271,9 +290,9 @@ async fn keep(shared: Arc<Shared>, _stop: watch::Receiver<bool>) {
                     let Some((_, r)) = units.iter().find(|(k, _)| *k == ack.key) else { continue };
                     if !ack.alive {
                         tracing::warn!(key = ?ack.key, "lease lost; stopping and discarding this unit");
-                        r.stop(STOP_LEASE_LOST);
+                        r.stop(Stop::LeaseLost);
                     } else if ack.cancel_requested {
-                        r.stop(STOP_USER);
+                        r.stop(Stop::User);
                     }
                 }
             }
@@ -289,8 +308,8 @@ enum Failure {
     Error(JobErrorDoc),
 }
 
-fn error_doc(code: &str, message: String, errors: Vec<FieldErrorDoc>) -> JobErrorDoc {
-    JobErrorDoc { code: code.into(), message, errors }
+fn error_doc(code: JobErrorCode, message: String, errors: Vec<FieldErrorDoc>) -> JobErrorDoc {
+    JobErrorDoc { code, message, errors }
 }
 
 fn job_failure(e: JobError) -> Failure {
@@ -299,17 +318,21 @@ fn job_failure(e: JobError) -> Failure {
     }
     match job_error_pointer(&e) {
         Some(p) => Failure::Error(error_doc(
-            "invalid_input",
+            JobErrorCode::InvalidInput,
             format!("{}: {}", p.pointer, p.reason),
             vec![FieldErrorDoc::at_pointer(p.pointer, p.reason)],
         )),
-        None => Failure::Error(error_doc("computation_failed", e.to_string(), vec![])),
+        None => Failure::Error(error_doc(JobErrorCode::ComputationFailed, e.to_string(), vec![])),
     }
 }
 
 fn doc_of(input: &str) -> Result<JobDocument, Failure> {
     serde_json::from_str(input).map_err(|e| {
-        Failure::Error(error_doc("unreadable_input", format!("the stored job document no longer parses: {e}"), vec![]))
+        Failure::Error(error_doc(
+            JobErrorCode::UnreadableInput,
+            format!("the stored job document no longer parses: {e}"),
+            vec![],
+        ))
     })
 }
 
@@ -319,16 +342,16 @@ async fn files_of(shared: &Shared, doc: &JobDocument) -> Result<UploadFiles, Fai
     if refs.is_empty() {
         return Ok(UploadFiles::default());
     }
-    prefetch(shared.store.as_ref(), &refs)
-        .await
-        .map_err(|e| Failure::Error(error_doc("internal", format!("reading the job's uploaded files: {e}"), vec![])))
+    prefetch(shared.store.as_ref(), &refs).await.map_err(|e| {
+        Failure::Error(error_doc(JobErrorCode::Internal, format!("reading the job's uploaded files: {e}"), vec![]))
+    })
 }
 
 /// Parse the stored canonical input back into a validated spec.
 fn spec_of(doc: &JobDocument, files: &UploadFiles) -> Result<JobSpec, Failure> {
     to_spec(doc, files).map_err(|e| {
         Failure::Error(error_doc(
-            "invalid_input",
+            JobErrorCode::InvalidInput,
             format!("{}: {}", e.pointer, e.reason),
             vec![FieldErrorDoc::at_pointer(e.pointer, e.reason)],
         ))
@@ -339,13 +362,14 @@ fn spec_of(doc: &JobDocument, files: &UploadFiles) -> Result<JobSpec, Failure> {
 fn finite_json<T: serde::Serialize>(doc: &T) -> Result<StoredBlob, Failure> {
     if let Some(pointer) = first_non_finite(doc) {
         return Err(Failure::Error(error_doc(
-            "non_finite_result",
+            JobErrorCode::NonFiniteResult,
             format!("the solver produced a non-finite value at {pointer} of the result; no result is stored"),
             vec![],
         )));
     }
-    let json = serde_json::to_vec(doc)
-        .map_err(|e| Failure::Error(error_doc("internal", format!("serialising the result: {e}"), vec![])))?;
+    let json = serde_json::to_vec(doc).map_err(|e| {
+        Failure::Error(error_doc(JobErrorCode::Internal, format!("serialising the result: {e}"), vec![]))
+    })?;
     Ok(StoredBlob::encode(json))
 }
 
@@ -369,12 +393,12 @@ async fn on_pool<T: Send + 'static>(
                 .unwrap_or_else(|| "(non-string panic)".into());
             tracing::error!(panic = %msg, "a solver panicked");
             Err(Failure::Error(error_doc(
-                "internal",
+                JobErrorCode::Internal,
                 "the solver panicked on this job (a bug; it has been logged)".into(),
                 vec![],
             )))
         }
-        Err(_) => Err(Failure::Error(error_doc("internal", "the worker thread vanished".into(), vec![]))),
+        Err(_) => Err(Failure::Error(error_doc(JobErrorCode::Internal, "the worker thread vanished".into(), vec![]))),
     }
 }
 
@@ -405,7 +429,7 @@ async fn compute(shared: &Shared, claim: &Claim, running: &Arc<Running>) -> Resu
         }
         UnitKey::Merge(id) => {
             let blobs = shared.store.load_parts(id).await.map_err(|e| {
-                Failure::Error(error_doc("internal", format!("loading the parts to merge: {e}"), vec![]))
+                Failure::Error(error_doc(JobErrorCode::Internal, format!("loading the parts to merge: {e}"), vec![]))
             })?;
             let expected = claim.parts_total;
             on_pool(&shared.pool, move || {
@@ -415,7 +439,7 @@ async fn compute(shared: &Shared, claim: &Claim, running: &Arc<Running>) -> Resu
                 let spec = spec_of(&doc, &files)?;
                 if blobs.len() as u64 != expected {
                     return Err(Failure::Error(error_doc(
-                        "internal",
+                        JobErrorCode::Internal,
                         format!("{} of {expected} part results are stored", blobs.len()),
                         vec![],
                     )));
@@ -431,8 +455,9 @@ async fn compute(shared: &Shared, claim: &Claim, running: &Arc<Running>) -> Resu
 }
 
 fn decode_part(blob: StoredBlob) -> Result<PartOutput, Failure> {
-    let bad =
-        |m: String| Failure::Error(error_doc("internal", format!("a stored part result is unreadable: {m}"), vec![]));
+    let bad = |m: String| {
+        Failure::Error(error_doc(JobErrorCode::Internal, format!("a stored part result is unreadable: {m}"), vec![]))
+    };
     let json = blob.decode().map_err(|e| bad(e.to_string()))?;
     let doc: PartResultDoc = serde_json::from_slice(&json).map_err(|e| bad(e.to_string()))?;
     PartOutput::try_from(&doc).map_err(|e| bad(e.to_string()))
@@ -448,8 +473,11 @@ fn unit_label(key: &UnitKey) -> &'static str {
 
 /// Compute one unit and record how it ended.
 async fn run_unit(shared: Arc<Shared>, claim: Claim, permit: tokio::sync::OwnedSemaphorePermit) {
-    let running =
-        Arc::new(Running { progress: AtomicU64::new(0), cancel: CancelFlag::default(), why: AtomicU8::new(0) });
+    let running = Arc::new(Running {
+        progress: AtomicU64::new(0),
+        cancel: CancelFlag::default(),
+        why: AtomicU8::new(Stop::No as u8),
+    });
     shared.running().insert(claim.key, running.clone());
     let started = Instant::now();
     let span =
@@ -462,8 +490,8 @@ async fn run_unit(shared: Arc<Shared>, claim: Claim, permit: tokio::sync::OwnedS
     };
     let why = running.why();
     let (outcome, label) = match (result, why) {
-        (_, STOP_LEASE_LOST) => (None, "lease_lost"),
-        (Err(Failure::Cancelled), STOP_SHUTDOWN) => (None, "released"),
+        (_, Stop::LeaseLost) => (None, "lease_lost"),
+        (Err(Failure::Cancelled), Stop::Shutdown) => (None, "released"),
         (Err(Failure::Cancelled), _) => (Some(Outcome::Cancelled), "cancelled"),
         (Ok(blob), _) => {
             let o =
@@ -478,7 +506,7 @@ async fn run_unit(shared: Arc<Shared>, claim: Claim, permit: tokio::sync::OwnedS
     };
     match outcome {
         Some(o) => record(&shared, claim.key, o, &span).await,
-        None if why == STOP_SHUTDOWN => {
+        None if why == Stop::Shutdown => {
             if let Err(e) = shared.store.release(&shared.lease, claim.key).await {
                 tracing::warn!(parent: &span, error = %e, "could not release the lease; it will expire instead");
             }

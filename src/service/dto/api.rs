@@ -62,13 +62,47 @@ pub struct PartsDoc {
     pub total: u64,
 }
 
+/// The class of a job's failure (a closed set: clients may match on it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobErrorCode {
+    /// A solver found the input invalid; `errors` names the field.
+    InvalidInput,
+    /// The solver could not compute this input.
+    ComputationFailed,
+    /// The solver produced a non-finite number; no result is stored.
+    NonFiniteResult,
+    /// A bug, logged on the server.
+    Internal,
+    /// The job lost its worker too many times (crash, kill or lost lease) and is not retried.
+    Abandoned,
+    /// The stored document no longer parses in this version.
+    UnreadableInput,
+}
+
+impl JobErrorCode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobErrorCode::InvalidInput => "invalid_input",
+            JobErrorCode::ComputationFailed => "computation_failed",
+            JobErrorCode::NonFiniteResult => "non_finite_result",
+            JobErrorCode::Internal => "internal",
+            JobErrorCode::Abandoned => "abandoned",
+            JobErrorCode::UnreadableInput => "unreadable_input",
+        }
+    }
+}
+
+impl std::fmt::Display for JobErrorCode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// Why a job failed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct JobErrorDoc {
-    /// `invalid_input` (found by a solver; `errors` names the field), `computation_failed` (the solver could not
-    /// compute this input), `non_finite_result`, `internal` (a bug, logged on the server), `abandoned` (the job lost
-    /// its worker too many times) or `unreadable_input` (the stored document no longer parses in this version).
-    pub code: String,
+    pub code: JobErrorCode,
     /// Human-readable explanation.
     pub message: String,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -167,6 +201,20 @@ impl From<ModalRequestDoc> for super::JobDocument {
     fn from(d: ModalRequestDoc) -> Self {
         match d {
             ModalRequestDoc::Modal(m) => super::JobDocument::Modal(m),
+        }
+    }
+}
+
+#[cfg(test)]
+mod job_error_code_tests {
+    use super::JobErrorCode;
+
+    #[test]
+    fn the_code_names_are_the_serialised_ones() {
+        use JobErrorCode::*;
+        for c in [InvalidInput, ComputationFailed, NonFiniteResult, Internal, Abandoned, UnreadableInput] {
+            assert_eq!(serde_json::to_value(c).unwrap(), serde_json::json!(c.as_str()));
+            assert_eq!(serde_json::from_value::<JobErrorCode>(serde_json::json!(c.as_str())).unwrap(), c);
         }
     }
 }

@@ -9,7 +9,7 @@ use uuid::Uuid;
 use crate::jobs::{self, JobSpec, cost::cost};
 use crate::service::canonical::{canonical_json, sha256_hex};
 use crate::service::dto::api::{
-    JobErrorDoc, JobLinksDoc, JobListDoc, JobStatusDoc, JobStatusKind, PartsDoc, SubmittedDoc,
+    JobErrorCode, JobErrorDoc, JobLinksDoc, JobListDoc, JobStatusDoc, JobStatusKind, PartsDoc, SubmittedDoc,
 };
 use crate::service::dto::{JobDocument, JobResultDoc, pointer_of};
 use crate::service::extract::{JobId, JsonBody, ListParams};
@@ -38,7 +38,7 @@ pub fn status_doc(row: &JobRow) -> Result<JobStatusDoc, ApiError> {
     let status = row.status_kind()?;
     let error = row.error.as_ref().map(|text| {
         serde_json::from_str::<JobErrorDoc>(text).unwrap_or_else(|_| JobErrorDoc {
-            code: "internal".into(),
+            code: JobErrorCode::Internal,
             message: text.clone(),
             errors: vec![],
         })

@@ -46,7 +46,7 @@ use std::time::Duration;
 
 use uuid::Uuid;
 
-use super::dto::api::JobStatusKind;
+use super::dto::api::{JobErrorCode, JobErrorDoc, JobStatusKind};
 
 /// Errors of the store.
 #[derive(Debug, thiserror::Error)]
@@ -434,12 +434,14 @@ pub(crate) fn now_ms() -> i64 {
 
 /// The `JobErrorDoc` of a job that lost its worker `max_attempts` times.
 pub(crate) fn abandoned_error(max_attempts: u32) -> String {
-    serde_json::json!({
-        "code": "abandoned",
-        "message": format!("the job lost its worker {max_attempts} times (crash, kill or lost lease); \
-                            it is not retried again"),
-    })
-    .to_string()
+    let doc = JobErrorDoc {
+        code: JobErrorCode::Abandoned,
+        message: format!(
+            "the job lost its worker {max_attempts} times (crash, kill or lost lease); it is not retried again"
+        ),
+        errors: Vec::new(),
+    };
+    serde_json::to_string(&doc).unwrap_or_default()
 }
 
 /// A claimed unit from its row.
