@@ -3,7 +3,11 @@
 //!
 //! **Acceptance** ([`super::problem::AcceptanceRule`]): a candidate is accepted when BIC(reference) − BIC(candidate) >
 //! `min_delta_bic` (10) **and** held-out RMS(reference) / held-out RMS(candidate) > `min_heldout_gain` (3), over all
-//! held-out features or over those the candidate moves by more than 1σ against the reference ([`heldout_gain`]),
+//! held-out features or over those the candidate moves by more than 1σ against the reference ([`heldout_gain`]) —
+//! or, when the candidate is consistent with noise both in training and on the held-out features, the held-out χ²
+//! falls by more than `min_delta_bic` ([`heldout_delta_chi2`]: the same strong-evidence scale out of sample; a ratio
+//! cannot exceed how far the reference misses, so a mismatch of a few σ that the candidate removes to noise could
+//! never show a 3× gain) —
 //! **and** it
 //! fits (χ²/n ≤ `max_chi2_per_feature`, 100: a model that still misses by 10σ on average has not explained the
 //! mismatch, however much it lowered it) **and** its fitted values are physically plausible
@@ -68,11 +72,17 @@ pub fn score(
         implausible.extend(c.implausible(ps, &fitted.fit.theta[j..j + k], &fitted.fit.at_bound[j..j + k], cctx));
         j += k;
     }
+    // predicts better out of sample: by the gain ratio, or — once the model explains the data to noise in and out of
+    // sample, where a ratio is capped by how little the reference misses — by the held-out Δχ² on the same scale
+    // as ΔBIC (see the module documentation)
+    let heldout_delta = reference.and_then(|r| heldout_delta_chi2(&r.heldout_residuals, &fitted.heldout));
+    let predicts = heldout_gain.is_some_and(|g| g > rule.min_heldout_gain)
+        || (chi2_ok && ho_ok && heldout_delta.is_some_and(|d| d > rule.min_delta_bic));
     let accepted = reference.is_some()
         && implausible.is_empty()
         && chi2 / nf <= rule.max_chi2_per_feature
         && delta_bic > rule.min_delta_bic
-        && heldout_gain.is_some_and(|g| g > rule.min_heldout_gain);
+        && predicts;
     let names = fitted.layout.names();
     let parameters = names
         .into_iter()
@@ -137,6 +147,20 @@ pub fn heldout_gain(reference: &[(usize, f64)], model: &[(usize, f64)]) -> (Opti
     }
 }
 
+/// The held-out χ² the model saves against its reference, over the held-out features both score: Σ r_ref² − Σ r²
+/// (−2 ln of their predictive likelihood ratio); `None` when they share none.
+pub fn heldout_delta_chi2(reference: &[(usize, f64)], model: &[(usize, f64)]) -> Option<f64> {
+    let by_feature: std::collections::HashMap<usize, f64> = reference.iter().copied().collect();
+    let (mut d, mut n) = (0.0, 0usize);
+    for (i, r) in model {
+        if let Some(rr) = by_feature.get(i) {
+            d += rr * rr - r * r;
+            n += 1;
+        }
+    }
+    (n > 0).then_some(d)
+}
+
 /// Held-out gain over the held-out features both score and the model moves by more than [`MOVED_SIGMA`]
 /// (|r − r_ref| > 1), and how many those are; `None` when it moves none. The moved ones are picked by how much the
 /// prediction changes, not by whether it improves, so a model that moves them the wrong way loses.
@@ -198,7 +222,8 @@ pub fn rule_text(problem: &ReconcileProblem) -> String {
     format!(
         "a candidate is accepted when BIC(baseline) − BIC(candidate) > {} and the held-out RMS error falls by more than \
          {}× against the calibrated baseline (over all held-out features or over those the candidate moves by more \
-         than 1σ), it fits (χ²/n ≤ {}), and its fitted values are physically plausible (no parameter on a search \
+         than 1σ) or, for a candidate consistent with noise in training and held out, the held-out χ² falls by more \
+         than {}, it fits (χ²/n ≤ {}), and its fitted values are physically plausible (no parameter on a search \
          bound, no bore wider than 60 % of the diameter, no base mass over 100 bars); the lowest BIC of the accepted \
          wins; when it is not consistent with noise (χ² ≤ dof + {}·√(2 dof) and held-out RMS² ≤ 1 + \
          {}·√(2/n)), pairs of the {} best candidates are tried and accepted by the same rule against it; another \
@@ -207,6 +232,7 @@ pub fn rule_text(problem: &ReconcileProblem) -> String {
          claimed",
         r.min_delta_bic,
         r.min_heldout_gain,
+        r.min_delta_bic,
         r.max_chi2_per_feature,
         r.noise_sigmas,
         r.noise_sigmas,
@@ -324,7 +350,21 @@ pub fn verdict(
 
 #[cfg(test)]
 mod tests {
-    use super::{heldout_gain, moved_gain};
+    use super::{heldout_delta_chi2, heldout_gain, moved_gain};
+
+    #[test]
+    fn the_held_out_chi2_saving_is_counted_on_the_shared_features() {
+        // a friction model that brings three 2.5σ held-out misses to 1σ: a gain of only 2.5, but χ² 18.75 → 3
+        let reference = [(0, 2.5), (1, -2.5), (2, 2.5), (3, 0.3)];
+        let model = [(0, 1.0), (1, -1.0), (2, 1.0), (3, 0.3), (9, 0.5)];
+        let d = heldout_delta_chi2(&reference, &model).unwrap();
+        assert!((d - 15.75).abs() < 1e-12, "{d}");
+        let (g, _) = heldout_gain(&reference, &model[..4]);
+        assert!((g.unwrap() - 2.5).abs() < 1e-12, "{g:?}");
+        // a model that predicts worse saves a negative amount; nothing shared: no saving at all
+        assert!(heldout_delta_chi2(&model, &reference).unwrap() < 0.0);
+        assert_eq!(heldout_delta_chi2(&reference, &[(7, 0.0)]), None);
+    }
 
     #[test]
     fn the_gain_counts_only_the_features_a_model_moves() {
