@@ -12,8 +12,8 @@
 //! exactly as the generator writes it (CSV files, `manifest.json`, `truth.json`); the job document is what a user
 //! would write from the manifest (`tests/corpora/support/adapter.rs`), read through the job path with the files resolved in
 //! that directory. The target: the concealed effect named (alone, or inside an "A or B" answer) in ≥ 85 % of
-//! the effect sets, a wrong effect named alone in ≤ 5 %, every control clean — not met by the frozen rule (see the
-//! floors below and the README).
+//! the effect sets, a wrong effect named alone in ≤ 5 %, every control clean — met by the twelfth frozen rule's one
+//! run (see the floors below and the README; the eleven runs before came out at 47–80 % named).
 
 use crate::{blind, support};
 
@@ -26,12 +26,12 @@ use support::adapter::reconcile_job;
 use support::scoring::{Outcome, run_job, table};
 
 /// The master seed of the blind corpus: the first 64 bits of the id of the commit that froze the rule,
-/// ce89aa05a23460dd (README, "Eleventh blind run"). The first ten blind corpora (seeds 0xbae7_ea24_3eb5_cd88,
+/// ea5acae56d1df2b2 (README, "Twelfth blind run"). The first eleven blind corpora (seeds 0xbae7_ea24_3eb5_cd88,
 /// 0x39ba_53bf_5579_d107, 0x4c26_e740_0d41_4515, 0x5e79_2592_b3eb_8ef1, 0x5a67_a5d6_9eb2_5682, 0x889e_f6fa_fac3_3cf7,
-/// 0x2e75_9d51_c5d9_9bd7, 0x7394_24d8_4387_c540, 0x1f63_3ab4_0d3c_891c and 0x4ed4_3120_6dbd_2fe6, rules frozen in
-/// bae7ea24, 39ba53bf, 4c26e740, 5e792592, 5a67a5d6, 889ef6fa, 2e759d51, 739424d8, 1f633ab4 and 4ed43120) are seen:
-/// they became development data for the later freezes.
-const MASTER_SEED: Option<u64> = Some(0xce89_aa05_a234_60dd);
+/// 0x2e75_9d51_c5d9_9bd7, 0x7394_24d8_4387_c540, 0x1f63_3ab4_0d3c_891c, 0x4ed4_3120_6dbd_2fe6 and
+/// 0xce89_aa05_a234_60dd, rules frozen in bae7ea24, 39ba53bf, 4c26e740, 5e792592, 5a67a5d6, 889ef6fa, 2e759d51,
+/// 739424d8, 1f633ab4, 4ed43120 and ce89aa05) are seen: they became development data for the later freezes.
+const MASTER_SEED: Option<u64> = Some(0xea5a_cae5_6d1d_f2b2);
 
 const EFFECTS: [&str; 10] = [
     "timoshenko",
@@ -99,17 +99,16 @@ fn blind_corpus_names_the_effects_and_keeps_controls_clean() {
     let wrong_rate = wrong as f64 / effect_sets.max(1) as f64;
     let controls = outcomes.len() - effect_sets;
     // The target is ≥ 85 % named, ≤ 5 % wrong alone, every control clean. The one run of this corpus after
-    // its freeze (ce89aa05; full corpus, README and tests/data/blind-run/freeze-ce89aa05.txt) came out at 23/30 =
-    // 76.7 % named, 1/30 wrong alone (3.3 %), 6/6 controls clean; on the CI part 7/10 named, 1 wrong alone (the
-    // Timoshenko set named as a sensor resonance with a tip mass), 6/6 clean. These floors guard that measured level
-    // against regressions; the named target is not met.
+    // its freeze (ea5acae5; full corpus, README and tests/data/blind-run/freeze-ea5acae5.txt) came out at 26/30 =
+    // 86.7 % named, none wrong alone, 6/6 controls clean — the target met; on the CI part 10/10 named, none wrong,
+    // 6/6 clean. These floors guard that measured level against regressions.
     if only.is_some() || rerun.is_some() {
         return;
     }
     if full {
         assert!(outcomes.len() >= 30 && controls >= 6, "{} sets with {controls} controls", outcomes.len());
     }
-    let (min_named, max_wrong) = if full { (0.76, 1) } else { (0.70, 1) };
+    let (min_named, max_wrong) = if full { (0.86, 0) } else { (1.0, 0) };
     assert!(named >= min_named, "named {:.1} % < {:.0} %", 100.0 * named, 100.0 * min_named);
     assert!(wrong <= max_wrong, "wrong alone {wrong} ({:.1} %) > {max_wrong}", 100.0 * wrong_rate);
     // the six controls are the same in both parts; all six came out clean

@@ -55,8 +55,8 @@ fn development_corpus_names_the_effects_and_keeps_controls_clean() {
     println!("development corpus: {} sets, {:.0} s wall", outcomes.len(), t.elapsed().as_secs_f64());
     let (named, wrong, clean) = table(&outcomes, &EFFECTS);
     if only.is_none() {
-        // The target is ≥ 90 % named and no wrong effect named alone; at the eleventh freeze (ce89aa05), as at
-        // the tenth (4ed43120), the method reaches 95 % with 0 wrong on the full corpus and 100 % with 0 wrong on the
+        // The target is ≥ 90 % named and no wrong effect named alone; at the twelfth freeze (ea5acae5), as at
+        // the eleventh (ce89aa05) and the tenth (4ed43120), the method reaches 95 % with 0 wrong on the full corpus and 100 % with 0 wrong on the
         // CI part (seed 12 and the controls); at the ninth 85 % / 90 %, at the sixth to eighth 75 % / 0 wrong and 80 % / 0 wrong, at the
         // fourth and fifth 70 % / 0 wrong on both, at the third (4c26e740) 70 % / 1 wrong on both, at the second
         // (39ba53bf) 75 % / 2 wrong and 80 % / 1 wrong (README). These floors guard the measured level against
