@@ -9,9 +9,9 @@
 
 use std::time::Instant;
 
+use boresim::documents::JobDocument;
 use boresim::jobs::{self, JobSpec, PartOutput};
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::JobDocument;
 use rayon::prelude::*;
 
 fn main() {

@@ -11,10 +11,10 @@ use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use boresim::documents::recordings::DirResolver;
+use boresim::documents::{JobDocument, JobResultDoc, to_spec};
 use boresim::jobs;
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::recordings::DirResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 
 fn bench(c: &mut Criterion) {

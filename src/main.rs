@@ -13,11 +13,11 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 
+use boresim::documents::recordings::DirResolver;
+use boresim::documents::{JobDocument, JobResultDoc, job_error_pointer, to_spec};
 use boresim::jobs;
 use boresim::physics::{NeverCancel, Progress};
 use boresim::service::config::{ServeArgs, WorkerCmdArgs, init_logging};
-use boresim::service::dto::recordings::DirResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, job_error_pointer, to_spec};
 use boresim::service::server;
 
 #[derive(Parser)]
@@ -236,7 +236,7 @@ fn write_output(out: Option<&PathBuf>, json: String) -> anyhow::Result<()> {
 }
 
 fn safe_depth(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Result<ExitCode> {
-    use boresim::service::dto::stability::{SafeDepthRequestDoc, SafeDepthResultDoc};
+    use boresim::documents::stability::{SafeDepthRequestDoc, SafeDepthResultDoc};
     let text = read_input(path)?;
     let doc: SafeDepthRequestDoc = match parse_doc(&text, path, "request") {
         Ok(d) => d,

@@ -272,6 +272,26 @@ fn physics_imports_nothing_above_it() {
     assert!(bad.is_empty(), "the physics layer reaches up:\n{}", bad.join("\n"));
 }
 
+/// The layers of the library, lowest first: a module may name its own layer and the ones before it, never one after.
+const LAYERS: &[&str] = &["physics", "formats", "jobs", "documents", "service"];
+
+#[test]
+fn no_layer_names_one_above_it() {
+    let layer = |m: &str| LAYERS.iter().position(|l| m == *l || m.starts_with(&format!("{l}::")));
+    let mut bad = Vec::new();
+    for (from, tos) in graph() {
+        let Some(lf) = layer(&from) else { continue };
+        for to in tos {
+            if let Some(lt) = layer(&to)
+                && lt > lf
+            {
+                bad.push(format!("{from} names {to} ({} is above {})", LAYERS[lt], LAYERS[lf]));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "a layer reaches up (order: {LAYERS:?}):\n{}", bad.join("\n"));
+}
+
 #[test]
 fn no_import_circles() {
     let found = circles(&graph());

@@ -10,7 +10,6 @@
 pub mod csv_reader;
 pub mod cutpro_frf;
 pub mod lvm;
-pub mod manifest_dto;
 pub mod npy;
 pub mod read;
 pub mod uff;
@@ -21,11 +20,23 @@ pub mod wav;
 use thiserror::Error;
 
 use crate::physics::signal::{
-    Channel, IrregularSeries, Quantity, ResampleOptions, SignalError, TimeSeries, Warning, assess_sampling,
-    resample_uniform,
+    Channel, IrregularSeries, Quantity, RecordingMeta, ResampleOptions, SignalError, TimeSeries, Warning,
+    assess_sampling, resample_uniform,
 };
 
 pub use units::{STANDARD_GRAVITY_M_S2, parse_quantity, parse_unit, parse_unit_for};
+
+/// A validated recording entry: which file, how to read it, and where on the bar it was measured (built from the
+/// manifest document in `documents::manifest`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingSpec {
+    pub file: String,
+    pub format: FormatKind,
+    pub channels: Vec<ChannelSpec>,
+    pub sample_rate_hz: Option<f64>,
+    pub time_column: Option<ColumnRef>,
+    pub meta: RecordingMeta,
+}
 
 /// Why a file could not be read or written.
 #[derive(Debug, Error)]

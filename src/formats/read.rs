@@ -2,10 +2,10 @@
 //! the format, applies the channel map, resamples irregular time stamps and returns the
 //! warnings produced on the way (`IrregularSampling`, `SamplingGap`).
 
+use super::RecordingSpec;
 use super::csv_reader::{CsvOptions, TimeSpec, read_csv};
 use super::cutpro_frf::read_cutpro_frf;
 use super::lvm::{LvmOptions, read_lvm};
-use super::manifest_dto::RecordingSpec;
 use super::npy::{NpyLayout, parse_npy};
 use super::uff::{UffValues, read_uff58};
 use super::wav::{WavOptions, read_wav};

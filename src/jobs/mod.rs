@@ -1,7 +1,7 @@
 //! The application layer: every job kind as a variant of one closed enum, and one function that runs any of them.
 //!
-//! Job specs here are validated domain values (built from wire documents by `service::dto`); outputs are domain
-//! results that `service::dto` turns into JSON. The CLI (`boresim run`) and the HTTP workers both call [`run`], so a
+//! Job specs here are validated domain values (built from wire documents by `documents`); outputs are domain
+//! results that `documents` turns into JSON. The CLI (`boresim run`) and the HTTP workers both call [`run`], so a
 //! job document means the same thing everywhere.
 
 pub mod cost;

@@ -7,7 +7,7 @@
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
-use super::dto::JobDocument;
+use crate::documents::JobDocument;
 
 /// The canonical JSON text of a job document.
 pub fn canonical_json(doc: &JobDocument) -> Result<String, serde_json::Error> {

@@ -15,8 +15,8 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use uuid::Uuid;
 
-use super::dto::api::JobStatusKind;
 use super::problem::ApiError;
+use crate::documents::api::JobStatusKind;
 
 /// A JSON request body parsed into `T`.
 pub struct JsonBody<T>(pub T);
@@ -209,7 +209,7 @@ pub fn parse_list_query(query: &str) -> Result<ListParams, ApiError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::service::dto::JobDocument;
+    use crate::documents::JobDocument;
 
     fn pointer(e: ApiError) -> (u16, Option<String>) {
         let p = e.to_problem();

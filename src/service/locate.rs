@@ -12,9 +12,9 @@ use std::sync::OnceLock;
 use serde_json::Value;
 use utoipa::{PartialSchema, ToSchema};
 
-use super::dto::JobDocument;
-use super::dto::api::ModalRequestDoc;
-use super::dto::stability::SafeDepthRequestDoc;
+use crate::documents::JobDocument;
+use crate::documents::api::ModalRequestDoc;
+use crate::documents::stability::SafeDepthRequestDoc;
 
 /// The pointer of the field a serde data error (`reason`) is about, if it can be found unambiguously.
 pub fn locate(doc: &Value, reason: &str) -> Option<String> {

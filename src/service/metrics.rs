@@ -10,8 +10,8 @@ use axum::middleware::Next;
 use axum::response::Response;
 use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
 
-use super::dto::api::JobStatusKind;
 use super::store::QueueStats;
+use crate::documents::api::JobStatusKind;
 
 /// The process-wide recorder (a metrics recorder is global; tests with several servers share it).
 pub fn handle() -> PrometheusHandle {

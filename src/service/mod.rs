@@ -13,7 +13,6 @@
 pub mod auth;
 pub mod canonical;
 pub mod config;
-pub mod dto;
 pub mod extract;
 pub mod finite;
 pub mod locate;

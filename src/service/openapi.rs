@@ -17,9 +17,9 @@ use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::dto::problem::{FieldErrorDoc, ProblemDoc};
 use super::routes::{jobs, modal, ops, safe_depth, uploads};
 use super::state::AppState;
+use crate::documents::problem::{FieldErrorDoc, ProblemDoc};
 
 #[derive(OpenApi)]
 #[openapi(

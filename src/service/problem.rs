@@ -13,9 +13,9 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
-use super::dto::DtoError;
-use super::dto::problem::{FieldErrorDoc, ProblemDoc};
 use super::store::StoreError;
+use crate::documents::DtoError;
+use crate::documents::problem::{FieldErrorDoc, ProblemDoc};
 
 /// The media type of every error body.
 pub const PROBLEM_JSON: &str = "application/problem+json";

@@ -4,8 +4,8 @@
 
 use std::collections::HashMap;
 
-use super::dto::recordings::FileResolver;
 use super::store::{Store, StoreError};
+use crate::documents::recordings::FileResolver;
 
 /// The prefix of a job document's `file` that names an upload.
 pub const UPLOAD_PREFIX: &str = "upload:";

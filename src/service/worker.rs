@@ -21,12 +21,12 @@ use tokio::sync::{Notify, Semaphore, oneshot, watch};
 use tokio::task::JoinHandle;
 use uuid::Uuid;
 
-use super::dto::api::{JobErrorCode, JobErrorDoc};
-use super::dto::problem::FieldErrorDoc;
-use super::dto::{JobDocument, JobResultDoc, PartResultDoc, job_error_pointer, to_spec};
 use super::finite::first_non_finite;
 use super::store::{Beat, Claim, Completion, Outcome, Store, StoredBlob, UnitKey, WorkerLease};
 use super::uploaded::{UploadFiles, prefetch};
+use crate::documents::api::{JobErrorCode, JobErrorDoc};
+use crate::documents::problem::FieldErrorDoc;
+use crate::documents::{JobDocument, JobResultDoc, PartResultDoc, job_error_pointer, to_spec};
 use crate::jobs::{self, JobError, JobSpec, PartOutput};
 use crate::physics::progress::CancelFlag;
 use crate::physics::{Cancel, Progress};

@@ -41,8 +41,8 @@ macro_rules! with_shared_cases {
 /// Every job kind of `examples/thesis/` (its cheapest example, shrunk to test size): submit → poll → result,
 /// equal to the library's result for the same document (split kinds go through parts and merge).
 pub async fn submit_poll_result_for_every_example(backend: Backend) {
+    use boresim::documents::JobDocument;
     use boresim::jobs::{JobSpec, cost::cost};
-    use boresim::service::dto::JobDocument;
     let db = TestDb::new(backend).await;
     let s = TestServer::start(&db, &[]).await;
     let mut cheapest: std::collections::BTreeMap<String, (f64, String, Value)> = Default::default();

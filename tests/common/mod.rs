@@ -184,9 +184,9 @@ pub fn slow_modal_job(i: usize) -> Value {
 
 /// What `boresim run` (the library's `jobs::run`) gives for a document: the reference for service results.
 pub fn local_result(doc: &Value) -> Value {
+    use boresim::documents::{JobDocument, JobResultDoc};
     use boresim::jobs::{self, JobSpec};
     use boresim::physics::{NeverCancel, NoProgress};
-    use boresim::service::dto::{JobDocument, JobResultDoc};
     let d: JobDocument = serde_json::from_value(doc.clone()).expect("document");
     let spec = JobSpec::try_from(&d).expect("valid");
     let out = jobs::run(&spec, &NoProgress, &NeverCancel).expect("runs");

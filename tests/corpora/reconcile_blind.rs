@@ -19,7 +19,7 @@ use crate::{blind, support};
 
 use std::time::Instant;
 
-use boresim::service::dto::recordings::DirResolver;
+use boresim::documents::recordings::DirResolver;
 use rayon::prelude::*;
 use serde_json::Value;
 use support::adapter::reconcile_job;

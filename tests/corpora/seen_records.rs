@@ -5,10 +5,10 @@
 
 use crate::blind;
 
+use boresim::documents::recordings::DirResolver;
+use boresim::documents::{JobDocument, JobResultDoc, to_spec};
 use boresim::jobs;
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::recordings::DirResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use serde_json::{Value, json};
 
 /// Analyse `file` of the blind set (`seed`, `effect`) and return its analysis document.

@@ -3,10 +3,10 @@
 
 use crate::common;
 
+use boresim::documents::manifest::parse_manifest;
 use boresim::formats::csv_reader::{CsvOptions, TimeSpec, read_csv};
 use boresim::formats::cutpro_frf::read_cutpro_frf;
 use boresim::formats::lvm::{LvmOptions, read_lvm};
-use boresim::formats::manifest_dto::parse_manifest;
 use boresim::formats::npy::{NpyLayout, parse_npy, write_npy_f64};
 use boresim::formats::uff::read_uff58;
 use boresim::formats::wav::{WavOptions, read_wav};

@@ -11,10 +11,10 @@
 
 use std::path::PathBuf;
 
+use boresim::documents::recordings::DirResolver;
+use boresim::documents::{JobDocument, JobResultDoc, to_spec};
 use boresim::jobs;
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::recordings::DirResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use serde_json::Value;
 
 /// README table: L/D, f1 [Hz], f2 [Hz] (in the band below 5 kHz), ζ.

@@ -2,9 +2,9 @@
 //! (standard bar) against Eq. (52), the energy ledger of the 11-ball case, determinism across thread counts, and
 //! the bad inputs of the issue, each named by its JSON pointer.
 
+use boresim::documents::{JobDocument, JobResultDoc};
 use boresim::jobs::{self, JobOutput, JobSpec};
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::{JobDocument, JobResultDoc};
 use serde_json::{Value, json};
 
 fn example(name: &str) -> Value {
@@ -12,7 +12,7 @@ fn example(name: &str) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
-fn spec(v: &Value) -> Result<JobSpec, boresim::service::dto::DtoError> {
+fn spec(v: &Value) -> Result<JobSpec, boresim::documents::DtoError> {
     let doc: JobDocument = serde_json::from_value(v.clone()).expect("parses");
     JobSpec::try_from(&doc)
 }

@@ -1,9 +1,9 @@
 //! The `parametric_map` job: cells are parts, the merged result equals the in-process run, sections and best cells
 //! are consistent, and bad axes are rejected by name.
 
+use boresim::documents::{JobDocument, JobResultDoc};
 use boresim::jobs::{self, JobSpec};
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::{JobDocument, JobResultDoc};
 use serde_json::{Value, json};
 
 fn small_map() -> Value {
@@ -17,7 +17,7 @@ fn small_map() -> Value {
     d
 }
 
-fn spec(v: &Value) -> Result<JobSpec, boresim::service::dto::DtoError> {
+fn spec(v: &Value) -> Result<JobSpec, boresim::documents::DtoError> {
     JobSpec::try_from(&serde_json::from_value::<JobDocument>(v.clone()).unwrap())
 }
 
@@ -31,8 +31,8 @@ fn map_cells_are_parts_and_merge_to_the_whole() {
     let parts: Vec<_> = parts
         .iter()
         .map(|p| {
-            let doc = boresim::service::dto::PartResultDoc::from(p);
-            let back: boresim::service::dto::PartResultDoc =
+            let doc = boresim::documents::PartResultDoc::from(p);
+            let back: boresim::documents::PartResultDoc =
                 serde_json::from_str(&serde_json::to_string(&doc).unwrap()).unwrap();
             jobs::PartOutput::try_from(&back).unwrap()
         })

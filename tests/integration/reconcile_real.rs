@@ -15,11 +15,11 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use boresim::documents::recordings::DirResolver;
+use boresim::documents::{JobDocument, JobResultDoc, to_spec};
 use boresim::jobs;
 use boresim::physics::beam::{BeamTheory, BoringBar, ModalSolution};
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::recordings::DirResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use serde_json::Value;
 
 fn examples() -> PathBuf {

@@ -7,10 +7,10 @@
 
 use std::path::{Path, PathBuf};
 
+use boresim::documents::recordings::DirResolver;
+use boresim::documents::{JobDocument, JobResultDoc, to_spec};
 use boresim::jobs;
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::recordings::DirResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;

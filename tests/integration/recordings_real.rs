@@ -3,7 +3,7 @@
 //! (irregular sampling, one saturated), and five hammer hits with force (pyFRF showcase).
 //! Figures are printed (run with `--nocapture`) and the documented values asserted.
 
-use boresim::formats::manifest_dto::RecordingSpec;
+use boresim::formats::RecordingSpec;
 use boresim::formats::read::{ReadOptions, read_recording};
 use boresim::formats::{ChannelSpec, ColumnRef, FormatKind, read_path};
 use boresim::physics::signal::{
@@ -200,7 +200,7 @@ fn pyfrf_five_hammer_hits_h1() {
 #[test]
 fn steel_manifest_read_and_integration_to_displacement() {
     // The manifest path end to end: JSON -> validated spec -> reader -> analysis.
-    let manifest = boresim::formats::manifest_dto::parse_manifest(
+    let manifest = boresim::documents::manifest::parse_manifest(
         r#"{"bar": {"length_m": 0.759}, "recordings": [
               {"file": "steel-cantilever-impulse/timeseries_data.lvm", "format": "lvm",
                "channels": [{"column": "Acceleration", "quantity": "acceleration", "unit": "g"}],

@@ -1,10 +1,10 @@
 //! The `stability` job and the safe-depth request: Eq. (54) and the lobe relation through the job document, the
 //! impact-damper bar's envelope raised by the ratio of ζ(1+ζ), and bad cutting data rejected by field.
 
+use boresim::documents::stability::SafeDepthRequestDoc;
+use boresim::documents::{JobDocument, JobResultDoc};
 use boresim::jobs::{self, JobSpec};
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::stability::SafeDepthRequestDoc;
-use boresim::service::dto::{JobDocument, JobResultDoc};
 use serde_json::{Value, json};
 
 fn example(name: &str) -> Value {

@@ -6,12 +6,12 @@ use axum::response::{IntoResponse, Response};
 use chrono::{DateTime, TimeZone, Utc};
 use uuid::Uuid;
 
-use crate::jobs::{self, JobSpec, cost::cost};
-use crate::service::canonical::{canonical_json, sha256_hex};
-use crate::service::dto::api::{
+use crate::documents::api::{
     JobErrorCode, JobErrorDoc, JobLinksDoc, JobListDoc, JobStatusDoc, JobStatusKind, PartsDoc, SubmittedDoc,
 };
-use crate::service::dto::{JobDocument, JobResultDoc, pointer_of};
+use crate::documents::{JobDocument, JobResultDoc, pointer_of};
+use crate::jobs::{self, JobSpec, cost::cost};
+use crate::service::canonical::{canonical_json, sha256_hex};
 use crate::service::extract::{JobId, JsonBody, ListParams};
 use crate::service::problem::ApiError;
 use crate::service::responses::problems;
@@ -128,7 +128,7 @@ pub async fn submit_document(s: &AppState, doc: &JobDocument) -> Result<Submitte
         let files = crate::service::uploaded::prefetch(s.store.as_ref(), &refs).await?;
         // parsing and validating recordings (up to the upload limit each) is CPU work: off the async threads
         let doc = doc.clone();
-        tokio::task::spawn_blocking(move || crate::service::dto::to_spec(&doc, &files))
+        tokio::task::spawn_blocking(move || crate::documents::to_spec(&doc, &files))
             .await
             .map_err(|e| ApiError::Internal(format!("recording validation task: {e}")))??
     };

@@ -11,11 +11,11 @@ use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
+use crate::documents::api::ModalRequestDoc;
+use crate::documents::{JobDocument, JobResultDoc, job_error_pointer};
 use crate::jobs::{self, JobError, JobSpec};
 use crate::physics::NoProgress;
 use crate::physics::progress::CancelFlag;
-use crate::service::dto::api::ModalRequestDoc;
-use crate::service::dto::{JobDocument, JobResultDoc, job_error_pointer};
 use crate::service::extract::JsonBody;
 use crate::service::finite::first_non_finite;
 use crate::service::problem::ApiError;

@@ -4,7 +4,7 @@ use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
-use crate::service::dto::api::{HealthDoc, ReadyDoc};
+use crate::documents::api::{HealthDoc, ReadyDoc};
 use crate::service::metrics::set_queue_gauges;
 use crate::service::responses::problems;
 use crate::service::state::AppState;

@@ -12,15 +12,13 @@
 use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::Serialize;
-use utoipa::ToSchema;
 
+use crate::documents::api::{JobStatusDoc, JobStatusKind, SafeDepthPendingDoc, SafeDepthPendingStatus};
+use crate::documents::job_error_pointer;
+use crate::documents::stability::{SafeDepthRequestDoc, SafeDepthResultDoc};
 use crate::jobs::JobError;
 use crate::jobs::stability::safe_depth as compute_safe_depth;
 use crate::physics::NoProgress;
-use crate::service::dto::api::{JobStatusDoc, JobStatusKind};
-use crate::service::dto::job_error_pointer;
-use crate::service::dto::stability::{SafeDepthRequestDoc, SafeDepthResultDoc};
 use crate::service::extract::JsonBody;
 use crate::service::finite::first_non_finite;
 use crate::service::problem::ApiError;
@@ -33,16 +31,6 @@ problems!(SafeDepthProblems: 400, 401, 413, 415, 422, 429, 500, 503, 504);
 
 /// How long a CAM client should wait before asking again while the damper's sweep runs.
 const SWEEP_RETRY: std::time::Duration = std::time::Duration::from_secs(30);
-
-/// Answer while the damper's ζ_eq is being computed.
-#[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct SafeDepthPendingDoc {
-    /// Always `computing_damper_damping`.
-    pub status: String,
-    pub message: String,
-    /// The `frf_sweep` job computing ζ_eq (poll `job.links.self`); repeat this request when it has succeeded.
-    pub job: JobStatusDoc,
-}
 
 /// Safe depth of cut at a spindle speed.
 ///
@@ -103,7 +91,7 @@ pub async fn safe_depth(
 fn pending(job: JobStatusDoc) -> Response {
     let location = job.links.self_.clone();
     let doc = SafeDepthPendingDoc {
-        status: "computing_damper_damping".into(),
+        status: SafeDepthPendingStatus::ComputingDamperDamping,
         message: format!(
             "the impact damper's equivalent damping for this configuration is not known yet; job {} ({}) computes \
              it — poll {location} and repeat this request when it has succeeded",

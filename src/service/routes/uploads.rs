@@ -13,9 +13,8 @@ use axum::extract::{Multipart, Path, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use chrono::{TimeZone, Utc};
-use serde::Serialize;
-use utoipa::ToSchema;
 
+use crate::documents::api::{UploadDoc, UploadForm};
 use crate::service::canonical::sha256_hex_bytes;
 use crate::service::problem::ApiError;
 use crate::service::responses::problems;
@@ -26,43 +25,14 @@ use crate::service::uploaded::{UPLOAD_PREFIX, is_sha256_hex};
 problems!(UploadProblems: 400, 401, 413, 415, 422, 500, 503);
 problems!(UploadGetProblems: 400, 401, 404, 500, 503);
 
-/// The form of `POST /v1/uploads` (for the OpenAPI document).
-#[derive(ToSchema)]
-#[allow(dead_code)] // documents the multipart form; the handler reads the parts directly
-pub struct UploadForm {
-    /// The recording file (any of the formats of `recording_analysis`); its file name is kept for messages.
-    #[schema(value_type = String, format = Binary)]
-    file: Vec<u8>,
-    /// Optional hex SHA-256 of the file computed by the client; a mismatch is rejected (422).
-    sha256: Option<String>,
-}
-
-/// A stored upload.
-#[derive(Debug, Clone, Serialize, ToSchema)]
-pub struct UploadDoc {
-    /// Hex SHA-256 of the bytes: the upload's id.
-    pub id: String,
-    /// What a job document's `file` says to use this upload: `upload:<id>`.
-    #[serde(rename = "ref")]
-    pub reference: String,
-    /// The file name of the first upload of these bytes.
-    pub filename: String,
-    pub size_bytes: u64,
-    pub created_at: chrono::DateTime<Utc>,
-    /// `true` when these bytes were already stored (nothing new was written).
-    pub deduplicated: bool,
-}
-
-impl UploadDoc {
-    fn new(meta: &UploadMeta, deduplicated: bool) -> Self {
-        UploadDoc {
-            id: meta.id.clone(),
-            reference: format!("{UPLOAD_PREFIX}{}", meta.id),
-            filename: meta.filename.clone(),
-            size_bytes: u64::try_from(meta.size_bytes).unwrap_or(0),
-            created_at: Utc.timestamp_millis_opt(meta.created_at).single().unwrap_or_default(),
-            deduplicated,
-        }
+fn upload_doc(meta: &UploadMeta, deduplicated: bool) -> UploadDoc {
+    UploadDoc {
+        id: meta.id.clone(),
+        reference: format!("{UPLOAD_PREFIX}{}", meta.id),
+        filename: meta.filename.clone(),
+        size_bytes: u64::try_from(meta.size_bytes).unwrap_or(0),
+        created_at: Utc.timestamp_millis_opt(meta.created_at).single().unwrap_or_default(),
+        deduplicated,
     }
 }
 
@@ -146,7 +116,7 @@ pub async fn upload(
     let (stored, created) = s.store.put_upload(&meta, &bytes).await?;
     metrics::counter!("boresim_uploads_total", "deduplicated" => if created { "false" } else { "true" }).increment(1);
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
-    let mut resp = (status, axum::Json(UploadDoc::new(&stored, !created))).into_response();
+    let mut resp = (status, axum::Json(upload_doc(&stored, !created))).into_response();
     if let Ok(v) = HeaderValue::from_str(&format!("/v1/uploads/{id}")) {
         resp.headers_mut().insert(header::LOCATION, v);
     }
@@ -167,7 +137,7 @@ pub async fn get_upload(
         return Err(ApiError::bad_parameter("id", format!("must be 64 lower-case hex digits, got {id:?}")));
     }
     let (meta, _) = s.store.upload(&id).await?.ok_or_else(|| ApiError::NotFound(format!("upload {id}")))?;
-    Ok(axum::Json(UploadDoc::new(&meta, true)))
+    Ok(axum::Json(upload_doc(&meta, true)))
 }
 
 /// A part's bytes, refusing more than `limit` (counted while streaming: the JSON body limit is off on this route).

@@ -46,7 +46,7 @@ use std::time::Duration;
 
 use uuid::Uuid;
 
-use super::dto::api::{JobErrorCode, JobErrorDoc, JobStatusKind};
+use crate::documents::api::{JobErrorCode, JobErrorDoc, JobStatusKind};
 
 /// Errors of the store.
 #[derive(Debug, thiserror::Error)]
@@ -185,7 +185,7 @@ pub struct JobRow {
     pub created_at: i64,
     pub started_at: Option<i64>,
     pub finished_at: Option<i64>,
-    /// JSON of `dto::api::JobErrorDoc`.
+    /// JSON of `documents::api::JobErrorDoc`.
     pub error: Option<String>,
 }
 

@@ -16,7 +16,7 @@ use super::{
     Backend, Beat, BeatAck, Claim, Completion, JobRow, ListQuery, NewJob, Outcome, QueueStats, Readiness, Store,
     StoreError, StoreFuture, StoredBlob, Submitted, UnitKey, UploadMeta, WorkerLease, claim, parse_id,
 };
-use crate::service::dto::api::JobStatusKind;
+use crate::documents::api::JobStatusKind;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/postgres");
 

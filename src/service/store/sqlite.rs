@@ -20,7 +20,7 @@ use super::{
     Backend, Beat, BeatAck, Claim, Completion, JobRow, ListQuery, NewJob, Outcome, QueueStats, Readiness, Store,
     StoreError, StoreFuture, StoredBlob, Submitted, UnitKey, UploadMeta, WorkerLease, claim, now_ms, parse_id,
 };
-use crate::service::dto::api::JobStatusKind;
+use crate::documents::api::JobStatusKind;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/sqlite");
 

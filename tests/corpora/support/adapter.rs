@@ -10,7 +10,7 @@
 
 use std::collections::BTreeMap;
 
-use boresim::service::dto::recordings::FileResolver;
+use boresim::documents::recordings::FileResolver;
 use serde_json::{Value, json};
 
 /// Files held in memory (a generated set), by name.

@@ -7,10 +7,10 @@
 
 use std::time::Instant;
 
+use boresim::documents::recordings::FileResolver;
+use boresim::documents::{JobDocument, JobResultDoc, to_spec};
 use boresim::jobs;
 use boresim::physics::{NeverCancel, NoProgress};
-use boresim::service::dto::recordings::FileResolver;
-use boresim::service::dto::{JobDocument, JobResultDoc, to_spec};
 use serde_json::Value;
 
 /// Run one corpus set's `reconcile` job document through the job path (`to_spec` → `jobs::run` → the result

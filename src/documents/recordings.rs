@@ -9,8 +9,8 @@ use serde_json::Value;
 use utoipa::ToSchema;
 
 use super::DtoError;
+use crate::documents::manifest::parse_manifest;
 use crate::formats::FormatError;
-use crate::formats::manifest_dto::parse_manifest;
 use crate::formats::read::{ReadOptions, read_recording};
 use crate::jobs::recordings::{ReadRecording, RecordingAnalysisJob, RecordingAnalysisOutput};
 use crate::physics::signal::{AnalysisKind, RecordingAnalysis, Warning};

@@ -1,4 +1,5 @@
-//! Wire types: the job documents accepted by `boresim run` and `POST /v1/jobs`, and the result documents.
+//! Wire types, a layer of their own below the service and the CLI: the job documents accepted by `boresim run` and
+//! `POST /v1/jobs`, the result documents, the recording-set manifest and the API envelopes.
 //!
 //! Architecture invariant: this is the only place that knows JSON shapes. Every document is parsed with
 //! `deny_unknown_fields` (a typo is an error, not a silently ignored option) and converted with `TryFrom` into a
@@ -8,6 +9,7 @@ pub mod api;
 pub mod bar;
 pub mod forced;
 pub mod forced_result;
+pub mod manifest;
 pub mod map;
 pub mod modal;
 pub mod problem;

@@ -21,8 +21,8 @@
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::units::{parse_quantity, parse_unit};
-use super::{ChannelSpec, ColumnRef, FormatError, FormatKind};
+use crate::formats::units::{parse_quantity, parse_unit};
+use crate::formats::{ChannelSpec, ColumnRef, FormatError, FormatKind, RecordingSpec};
 use crate::physics::signal::{
     AnalysisKind, AnalysisOptions, ExponentialWindow, FilterChannels, FilterKind, Lowpass, MeasurementChain,
     RecordingMeta, SpectrumWindow,
@@ -192,17 +192,6 @@ pub struct OptionsDto {
     pub min_cycles_per_window: Option<f64>,
     /// Probability that pure noise yields a mode in one impact record (default 1e-3).
     pub false_alarm_rate: Option<f64>,
-}
-
-/// A validated recording entry.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordingSpec {
-    pub file: String,
-    pub format: FormatKind,
-    pub channels: Vec<ChannelSpec>,
-    pub sample_rate_hz: Option<f64>,
-    pub time_column: Option<ColumnRef>,
-    pub meta: RecordingMeta,
 }
 
 /// A validated manifest.

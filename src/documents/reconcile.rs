@@ -34,8 +34,8 @@ pub use super::reconcile_result::{
     SkippedDoc,
 };
 use super::recordings::FileResolver;
+use crate::documents::manifest::{OptionsDto, RecordingDto};
 use crate::formats::FormatError;
-use crate::formats::manifest_dto::{OptionsDto, RecordingDto};
 use crate::formats::read::{ReadOptions, read_recording};
 use crate::jobs::reconcile::ReconcileJob;
 use crate::physics::reconcile::{

@@ -1,4 +1,5 @@
-//! Envelopes of the HTTP API around job documents: job status, submission answer, listing, health.
+//! Envelopes of the HTTP API around job documents: job status, submission answer, listing, health, uploads and the
+//! safe-depth pending answer.
 //!
 //! Kept apart from the job and result documents (`mod.rs`, `modal.rs`, …) because these shapes belong to the
 //! queue, not to any job kind: adding a kind never touches this file.
@@ -203,6 +204,50 @@ impl From<ModalRequestDoc> for super::JobDocument {
             ModalRequestDoc::Modal(m) => super::JobDocument::Modal(m),
         }
     }
+}
+
+/// The form of `POST /v1/uploads` (for the OpenAPI document).
+#[derive(ToSchema)]
+pub struct UploadForm {
+    /// The recording file (any of the formats of `recording_analysis`); its file name is kept for messages.
+    #[schema(value_type = String, format = Binary)]
+    pub file: Vec<u8>,
+    /// Optional hex SHA-256 of the file computed by the client; a mismatch is rejected (422).
+    pub sha256: Option<String>,
+}
+
+/// A stored upload.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct UploadDoc {
+    /// Hex SHA-256 of the bytes: the upload's id.
+    pub id: String,
+    /// What a job document's `file` says to use this upload: `upload:<id>`.
+    #[serde(rename = "ref")]
+    pub reference: String,
+    /// The file name of the first upload of these bytes.
+    pub filename: String,
+    pub size_bytes: u64,
+    pub created_at: chrono::DateTime<Utc>,
+    /// `true` when these bytes were already stored (nothing new was written).
+    pub deduplicated: bool,
+}
+
+/// Why `POST /v1/safe-depth` answered 202: the one state it can be waiting in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SafeDepthPendingStatus {
+    /// The damper's ζ_eq is being computed by an `frf_sweep` job.
+    ComputingDamperDamping,
+}
+
+/// Answer while the damper's ζ_eq is being computed.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SafeDepthPendingDoc {
+    /// Always `computing_damper_damping`.
+    pub status: SafeDepthPendingStatus,
+    pub message: String,
+    /// The `frf_sweep` job computing ζ_eq (poll `job.links.self`); repeat this request when it has succeeded.
+    pub job: JobStatusDoc,
 }
 
 #[cfg(test)]
