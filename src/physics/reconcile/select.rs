@@ -150,31 +150,33 @@ pub fn heldout_gain(reference: &[(usize, f64)], model: &[(usize, f64)]) -> (Opti
 /// The held-out χ² the model saves against its reference, over the held-out features both score: Σ r_ref² − Σ r²
 /// (−2 ln of their predictive likelihood ratio); `None` when they share none.
 pub fn heldout_delta_chi2(reference: &[(usize, f64)], model: &[(usize, f64)]) -> Option<f64> {
-    let by_feature: std::collections::HashMap<usize, f64> = reference.iter().copied().collect();
     let (mut d, mut n) = (0.0, 0usize);
-    for (i, r) in model {
-        if let Some(rr) = by_feature.get(i) {
-            d += rr * rr - r * r;
-            n += 1;
-        }
+    for (rr, r) in shared_residuals(reference, model) {
+        d += rr * rr - r * r;
+        n += 1;
     }
     (n > 0).then_some(d)
+}
+
+/// The held-out residuals both the reference and the model score, paired by feature as `(r_ref, r)`, in the
+/// model's order (so sums over them do not depend on a hash order).
+fn shared_residuals<'a>(
+    reference: &[(usize, f64)],
+    model: &'a [(usize, f64)],
+) -> impl Iterator<Item = (f64, f64)> + 'a {
+    let by_feature: std::collections::HashMap<usize, f64> = reference.iter().copied().collect();
+    model.iter().filter_map(move |(i, r)| by_feature.get(i).map(|rr| (*rr, *r)))
 }
 
 /// Held-out gain over the held-out features both score and the model moves by more than [`MOVED_SIGMA`]
 /// (|r − r_ref| > 1), and how many those are; `None` when it moves none. The moved ones are picked by how much the
 /// prediction changes, not by whether it improves, so a model that moves them the wrong way loses.
 pub fn moved_gain(reference: &[(usize, f64)], model: &[(usize, f64)]) -> (Option<f64>, usize) {
-    let by_feature: std::collections::HashMap<usize, f64> = reference.iter().copied().collect();
     let (mut ref_sq, mut model_sq, mut n) = (0.0, 0.0, 0usize);
-    for (i, r) in model {
-        if let Some(rr) = by_feature.get(i)
-            && (r - rr).abs() > MOVED_SIGMA
-        {
-            ref_sq += rr * rr;
-            model_sq += r * r;
-            n += 1;
-        }
+    for (rr, r) in shared_residuals(reference, model).filter(|(rr, r)| (r - rr).abs() > MOVED_SIGMA) {
+        ref_sq += rr * rr;
+        model_sq += r * r;
+        n += 1;
     }
     ((n > 0).then(|| (ref_sq / model_sq.max(1e-24)).sqrt()), n)
 }
