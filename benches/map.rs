@@ -60,8 +60,8 @@ fn print_minimum_region(spec: &JobSpec, m: &boresim::jobs::map::ParametricMapOut
     if m.axes.len() != 2 {
         return;
     }
-    let base_gap_mm = job.setup.damper.as_ref().map_or(0.0, |d| d.diametral_clearance_m() * 1e3);
-    let base_force_n = job.setup.force_x_n;
+    let base_gap_mm = job.setup().damper.as_ref().map_or(0.0, |d| d.diametral_clearance_m() * 1e3);
+    let base_force_n = job.setup().force_x_n;
     let (gaps, forces) = (&m.axes[0].values, &m.axes[1].values);
     println!("force_x [N] | optimal gap [mm] | peak RMS per gap [µm] ({:?} × {base_gap_mm:.3} mm)", gaps);
     for (fi, f) in forces.iter().enumerate() {

@@ -108,6 +108,59 @@ pub struct JobErrorDoc {
     pub message: String,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub errors: Vec<FieldErrorDoc>,
+    /// For `computation_failed` and `abandoned`: the cause with its numbers (where the solver stopped, which
+    /// quantity, how many attempts, …).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub details: Option<FailureDetailsDoc>,
+}
+
+/// The cause of a failed computation, with the numbers a user needs to act on it (`cause` names which).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(tag = "cause", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FailureDetailsDoc {
+    /// The impact solver's adaptive step fell below its minimum (a contact too stiff for the step control).
+    StepSizeTooSmall {
+        /// Simulated time where it happened [s].
+        time_s: f64,
+        /// The step it had shrunk to [s].
+        step_s: f64,
+    },
+    /// The impact solver needed more steps than its limit.
+    TooManySteps { max_steps: u64 },
+    /// The integrated state became NaN or infinite.
+    NonFiniteState {
+        /// Simulated time where it happened [s].
+        time_s: f64,
+    },
+    /// The bar can move as a rigid body: no foundation, clamped end or spring holds it.
+    BarNotHeld {
+        /// The reconcile record whose bar it was (absent for a single-bar job).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        record: Option<String>,
+    },
+    /// A step of the exact beam solution failed at a frequency.
+    BeamNumerical {
+        what: String,
+        omega_rad_s: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        record: Option<String>,
+    },
+    /// A stability quantity came out NaN or infinite.
+    NonFiniteIntermediate {
+        quantity: String,
+        /// The value as text (`NaN`, `inf`, `-inf`): JSON has no number for it.
+        value: String,
+    },
+    /// The analysis found no usable mode in a reconcile record.
+    NoModesInRecord { record: String },
+    /// No reconcile record could be used: why each was skipped.
+    NoUsableRecords { reasons: String },
+    /// Another numerical step failed.
+    Numerical { what: String },
+    /// A plot could not be drawn.
+    Plot { what: String },
+    /// The job lost its worker this many times (crash, kill or lost lease) and is not retried.
+    WorkerLost { attempts: u32 },
 }
 
 /// Links to the job's resources.

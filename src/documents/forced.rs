@@ -149,7 +149,7 @@ pub struct SimulationDoc {
     pub samples_per_period: Option<usize>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relative_tolerance: Option<f64>,
-    /// Largest number of points of returned time series; default 4000.
+    /// Largest number of points of returned time series (2…1000000); default 4000.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_output_points: Option<usize>,
     /// Windows of the measured span whose RMS is reported (settling check); default 4.
@@ -295,8 +295,9 @@ fn damper_spec(d: &DamperDoc, bar: &BarDoc) -> Result<DamperSpec, DtoError> {
     })
 }
 
+/// The impact setup of a forced, sweep or map document (checked when the job is built from it).
 #[allow(clippy::too_many_arguments)]
-fn setup(
+pub(super) fn setup(
     bar: &BarDoc,
     clamp: &ClampDoc,
     model: Option<&ModelDoc>,
@@ -328,18 +329,16 @@ fn setup(
             measured_periods: s.measured_periods.unwrap_or(d.measured_periods),
             samples_per_period: s.samples_per_period.unwrap_or(d.samples_per_period),
             relative_tolerance: s.relative_tolerance.unwrap_or(d.relative_tolerance),
-            max_output_points: s.max_output_points.unwrap_or(d.max_output_points).clamp(2, 1_000_000),
+            max_output_points: s.max_output_points.unwrap_or(d.max_output_points),
             windows: s.windows.unwrap_or(d.windows),
         },
         ensemble,
         seed,
     };
-    crate::jobs::impact::validate(&out.bar, modes, modal_damping, out.damper.as_ref()).map_err(job_err)?;
-    crate::jobs::forced::check_setup(&out).map_err(job_err)?;
     Ok(out)
 }
 
-fn job_err(e: crate::jobs::JobError) -> DtoError {
+pub(super) fn job_err(e: crate::jobs::JobError) -> DtoError {
     match e {
         crate::jobs::JobError::Invalid { field, reason } => DtoError::new(super::pointer_of(&field, "/model"), reason),
         other => DtoError::new("", other.to_string()),
@@ -387,32 +386,11 @@ impl TryFrom<&ForcedResponseJobDoc> for ForcedResponseJob {
                 let dur = series.duration_s.unwrap_or(series.dt_s * (n.max(1) - 1) as f64);
                 let tr = series.transient_s.unwrap_or(0.0);
                 let sdt = series.sample_dt_s.unwrap_or(series.dt_s);
-                if !(dur.is_finite() && dur > 0.0 && dur <= 100.0) {
-                    return Err(DtoError::new(
-                        "/excitation/series/duration_s",
-                        format!("must be in (0, 100] s, got {dur}"),
-                    ));
-                }
-                if !(tr.is_finite() && tr >= 0.0 && tr < dur) {
-                    return Err(DtoError::new(
-                        "/excitation/series/transient_s",
-                        format!("must be in [0, duration), got {tr}"),
-                    ));
-                }
-                if !(sdt.is_finite() && sdt > 0.0 && sdt < dur - tr) {
-                    return Err(DtoError::new(
-                        "/excitation/series/sample_dt_s",
-                        format!("must be in (0, measured span), got {sdt}"),
-                    ));
-                }
                 let fs = ForceSeries {
                     dt_s: series.dt_s,
                     force_x_n: series.force_x_n.clone(),
                     force_y_n: series.force_y_n.clone(),
                 };
-                crate::physics::impact::Excitation { harmonics: vec![], series: Some(fs.clone()) }
-                    .validate()
-                    .map_err(|e| DtoError::new("/excitation/series", e.to_string()))?;
                 Drive::Series { series: fs, duration_s: dur, transient_s: tr, sample_dt_s: sdt }
             }
             (None, None, None) => {
@@ -428,10 +406,7 @@ impl TryFrom<&ForcedResponseJobDoc> for ForcedResponseJob {
                 ));
             }
         };
-        if let Drive::Harmonic { frequency_ratio } = &drive {
-            crate::jobs::forced::check_ratio("excitation.frequency_ratio", *frequency_ratio).map_err(job_err)?;
-        }
-        Ok(ForcedResponseJob { setup: s, drive })
+        ForcedResponseJob::new(s, drive).map_err(job_err)
     }
 }
 
@@ -484,8 +459,6 @@ impl TryFrom<&FrfSweepJobDoc> for FrfSweepJob {
                 ));
             }
         };
-        let job = FrfSweepJob { setup: s, frequency_ratios: ratios, include_standard: d.include_standard };
-        crate::jobs::forced::check_sweep(&job).map_err(job_err)?;
-        Ok(job)
+        FrfSweepJob::new(s, ratios, d.include_standard).map_err(job_err)
     }
 }

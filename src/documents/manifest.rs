@@ -20,6 +20,7 @@
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use utoipa::ToSchema;
 
 use crate::formats::units::{parse_quantity, parse_unit};
 use crate::formats::{ChannelSpec, ColumnRef, FormatError, FormatKind, RecordingSpec};
@@ -41,47 +42,60 @@ pub struct ManifestDto {
     pub options: Option<Value>,
 }
 
-/// One recording entry.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// A column by its header name or by its 0-based index (the schema of `time_column`; the entry keeps the raw JSON so
+/// that a bad value is reported with its own pointer and message).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
+#[serde(untagged)]
+pub enum ColumnRefDoc {
+    Name(String),
+    Index(usize),
+}
+
+/// One recording entry. Its `channels`, `time_column` and `chain` are kept as raw JSON and validated one level at a
+/// time (so that every error names its own element's pointer); the OpenAPI document gives their real schemas.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RecordingDto {
     /// Path or upload id.
     pub file: String,
     pub format: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[schema(value_type = Vec<ChannelDto>)]
     pub channels: Vec<Value>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample_rate_hz: Option<f64>,
     /// Column name or index of the time column/row.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<ColumnRefDoc>)]
     pub time_column: Option<Value>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub overhang_m: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensor_from_tip_m: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub impact_from_tip_m: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
     /// The measurement chain as far as it is known: `{"lowpass": {"corner_hz", "order", "type":
     /// "butterworth"|"bessel", "channels": "both"|"response"|"force"}, "sensor_mass_kg"}`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<ChainDto>)]
     pub chain: Option<Value>,
 }
 
 /// A declared measurement chain.
-#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ChainDto {
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lowpass: Option<LowpassDto>,
     /// Mass of the sensor [kg] (the model carries it at the sensor position).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensor_mass_kg: Option<f64>,
 }
 
 /// A declared analog low-pass filter.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LowpassDto {
     /// −3 dB corner [Hz].
@@ -89,10 +103,10 @@ pub struct LowpassDto {
     /// Filter order (1…10).
     pub order: u32,
     /// `butterworth` (default) or `bessel`.
-    #[serde(default, rename = "type")]
+    #[serde(default, rename = "type", skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
     /// `both` (default: H1 is unaffected), `response` or `force`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub channels: Option<String>,
 }
 
@@ -148,49 +162,86 @@ impl ChainDto {
 }
 
 /// One channel mapping.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ChannelDto {
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub column: Option<String>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub index: Option<usize>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     pub quantity: String,
     pub unit: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<f64>,
 }
 
+/// The exponential window of impact records: `"auto"`, `"off"`, or its time constant in seconds (> 0).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
+#[serde(untagged)]
+pub enum ExponentialWindowDoc {
+    Mode(ExponentialWindowModeDoc),
+    TimeConstantS(f64),
+}
+
+/// `auto` (chosen from the decay) or `off`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ExponentialWindowModeDoc {
+    Auto,
+    Off,
+}
+
 /// Analysis options; every field optional (defaults of [`AnalysisOptions`]).
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, ToSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct OptionsDto {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency_range_hz: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_modes: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_prominence_db: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spectrum_window: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zero_pad_factor: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub require_force: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trigger_fraction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub double_hit_fraction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_pretrigger_s: Option<f64>,
     /// `"auto"`, `"off"` or a time constant in seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<ExponentialWindowDoc>)]
     pub exponential_window: Option<Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_coherence: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub half_power_min_bins: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parametric_fit: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cutting_threshold_rms_m_s2: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_plot_points: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub significance_level: Option<f64>,
     /// Decay-window length [cycles] for the amplitude-dependence test (default 15).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cycles_per_window: Option<f64>,
     /// Shortest window [cycles] a short decay is cut into to still get eight (default 2; at most
     /// `cycles_per_window`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_cycles_per_window: Option<f64>,
     /// Probability that pure noise yields a mode in one impact record (default 1e-3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub false_alarm_rate: Option<f64>,
 }
 

@@ -110,27 +110,22 @@ impl TryFrom<&ParametricMapJobDoc> for ParametricMapJob {
         // (the first frequency of each cell settles the balls from rest; later ones continue)
         sim.measured_periods = sim.measured_periods.or(Some(MAP_MEASURED_PERIODS));
         sim.relative_tolerance = sim.relative_tolerance.or(Some(MAP_RELATIVE_TOLERANCE));
-        let sweep_like = super::forced::FrfSweepJobDoc {
-            bar: d.bar.clone(),
-            clamp: d.clamp.clone(),
-            model: d.model.clone(),
-            modes: d.modes,
-            modal_damping: d.modal_damping.clone(),
-            damper: Some(d.damper.clone()),
-            excitation: d.excitation.clone(),
-            frequency_ratio: None,
-            frequency_ratios: Some(vec![1.0]),
-            include_standard: false,
-            simulation: Some(sim),
-            ensemble: d.ensemble,
-            seed: d.seed,
-        };
-        let setup = crate::jobs::forced::FrfSweepJob::try_from(&sweep_like)?.setup;
+        let setup = super::forced::setup(
+            &d.bar,
+            &d.clamp,
+            d.model.as_ref(),
+            d.modes,
+            &d.modal_damping,
+            Some(&d.damper),
+            &d.excitation,
+            Some(&sim),
+            d.ensemble,
+            d.seed,
+        )?;
         let s = d.search.clone().unwrap_or_default();
-        let job = ParametricMapJob {
+        let job = ParametricMapJob::new(
             setup,
-            axes: d
-                .axes
+            d.axes
                 .iter()
                 .map(|a| MapAxis {
                     parameter: match a.parameter {
@@ -144,21 +139,15 @@ impl TryFrom<&ParametricMapJobDoc> for ParametricMapJob {
                     values: a.values.clone(),
                 })
                 .collect(),
-            search: PeakSearch {
+            PeakSearch {
                 from_ratio: s.from.unwrap_or(0.88),
                 to_ratio: s.to.unwrap_or(1.08),
                 coarse_points: s.coarse_points.unwrap_or(5),
                 refine_steps: s.refine_steps.unwrap_or(3),
                 continuation_transient_periods: s.continuation_transient_periods.unwrap_or(40.0),
             },
-        };
-        crate::jobs::map::check(&job).map_err(|e| match e {
-            crate::jobs::JobError::Invalid { field, reason } => {
-                DtoError::new(super::pointer_of(&field, "/model"), reason)
-            }
-            other => DtoError::new("", other.to_string()),
-        })?;
-        Ok(job)
+        );
+        job.map_err(super::forced::job_err)
     }
 }
 

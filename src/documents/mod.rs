@@ -12,6 +12,7 @@ pub mod forced_result;
 pub mod manifest;
 pub mod map;
 pub mod modal;
+pub mod patch;
 pub mod problem;
 pub mod reconcile;
 pub mod reconcile_result;
@@ -191,9 +192,76 @@ pub fn job_error_pointer(e: &JobError) -> Option<DtoError> {
     }
 }
 
+/// The cause and numbers of a computation failure (`None` for input errors, which [`job_error_pointer`] names, for
+/// cancellation and for internal errors).
+pub fn job_failure_details(e: &JobError) -> Option<api::FailureDetailsDoc> {
+    use crate::physics::impact::ImpactError;
+    use crate::physics::reconcile::ReconcileError;
+    use crate::physics::stability::StabilityError;
+    use api::FailureDetailsDoc as D;
+    let beam = |b: &BeamError, record: Option<&String>| match b {
+        BeamError::NotSupported => Some(D::BarNotHeld { record: record.cloned() }),
+        BeamError::Numerical { what, omega_rad_s } => {
+            Some(D::BeamNumerical { what: (*what).to_string(), omega_rad_s: *omega_rad_s, record: record.cloned() })
+        }
+        BeamError::Invalid { .. } => None,
+    };
+    match e {
+        JobError::Beam(b) => beam(b, None),
+        JobError::Impact(i) => match i {
+            ImpactError::StepSizeTooSmall { time_s, step_s } => {
+                Some(D::StepSizeTooSmall { time_s: *time_s, step_s: *step_s })
+            }
+            ImpactError::TooManySteps { max_steps } => Some(D::TooManySteps { max_steps: *max_steps }),
+            ImpactError::NonFinite { time_s } => Some(D::NonFiniteState { time_s: *time_s }),
+            ImpactError::Invalid { .. } | ImpactError::Cancelled => None,
+        },
+        JobError::Stability(StabilityError::NonFiniteResult { quantity, value }) => {
+            Some(D::NonFiniteIntermediate { quantity: (*quantity).to_string(), value: value.to_string() })
+        }
+        JobError::Reconcile(r) => match r {
+            ReconcileError::Beam { record, source } => beam(source, Some(record)),
+            ReconcileError::NoModes { record } => Some(D::NoModesInRecord { record: record.clone() }),
+            ReconcileError::NoUsableRecords { reasons } => Some(D::NoUsableRecords { reasons: reasons.clone() }),
+            ReconcileError::Numerical(what) => Some(D::Numerical { what: what.clone() }),
+            ReconcileError::Plot(what) => Some(D::Plot { what: what.clone() }),
+            ReconcileError::Invalid { .. } | ReconcileError::Recording { .. } | ReconcileError::Cancelled => None,
+        },
+        JobError::Stability(_) | JobError::Invalid { .. } | JobError::Cancelled | JobError::Internal(_) => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn failures_keep_their_numbers() {
+        use crate::physics::impact::ImpactError;
+        use api::FailureDetailsDoc as D;
+        let e = JobError::Impact(ImpactError::StepSizeTooSmall { time_s: 0.25, step_s: 1e-15 });
+        let d = job_failure_details(&e).unwrap();
+        assert_eq!(d, D::StepSizeTooSmall { time_s: 0.25, step_s: 1e-15 });
+        let v = serde_json::to_value(&d).unwrap();
+        assert_eq!(v, serde_json::json!({"cause": "step_size_too_small", "time_s": 0.25, "step_s": 1e-15}));
+        let e = JobError::Stability(crate::physics::stability::StabilityError::NonFiniteResult {
+            quantity: "a_lim",
+            value: f64::NAN,
+        });
+        assert_eq!(
+            job_failure_details(&e),
+            Some(D::NonFiniteIntermediate { quantity: "a_lim".into(), value: "NaN".into() })
+        );
+        let e = JobError::Reconcile(crate::physics::reconcile::ReconcileError::Beam {
+            record: "L/D 7".into(),
+            source: BeamError::NotSupported,
+        });
+        assert_eq!(job_failure_details(&e), Some(D::BarNotHeld { record: Some("L/D 7".into()) }));
+        // input errors are named by pointer, not here
+        let e = JobError::Invalid { field: "bar.overhang_m".into(), reason: "must be > 0".into() };
+        assert_eq!(job_failure_details(&e), None);
+        assert_eq!(job_failure_details(&JobError::Internal("x".into())), None);
+    }
 
     #[test]
     fn pointers_follow_the_document() {

@@ -5,7 +5,8 @@ use utoipa::ToSchema;
 
 use super::DtoError;
 use super::bar::{BarDoc, ClampDoc, ModelDoc, boring_bar};
-use crate::jobs::modal::{FrfRequest, MAX_JOB_MODES, ModalJob, ModalOutput};
+use crate::jobs::JobError;
+use crate::jobs::modal::{FrfRequest, ModalJob, ModalOutput};
 
 /// A frequency grid [Hz]: `count` points from `from` to `to` inclusive.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
@@ -83,53 +84,22 @@ pub struct ModalJobDoc {
 impl TryFrom<&ModalJobDoc> for ModalJob {
     type Error = DtoError;
     fn try_from(d: &ModalJobDoc) -> Result<Self, DtoError> {
-        if d.modes == 0 || d.modes > MAX_JOB_MODES {
-            return Err(DtoError::new("/modes", format!("must be between 1 and {MAX_JOB_MODES}, got {}", d.modes)));
-        }
-        let shape_points = d.shape_points.unwrap_or(101);
-        if !(2..=2001).contains(&shape_points) {
-            return Err(DtoError::new("/shape_points", format!("must be in 2…2001, got {shape_points}")));
-        }
         let bar = boring_bar(&d.bar, &d.clamp, d.model.as_ref())?;
-        let tip = bar.tip_z_m();
-        for (i, x) in d.evaluate_from_tip_m.iter().enumerate() {
-            if !x.is_finite() || *x < 0.0 || *x > tip {
-                return Err(DtoError::new(
-                    format!("/evaluate_from_tip_m/{i}"),
-                    format!("{x} m is not on the bar (0 … {tip} m from the tip)"),
-                ));
-            }
-        }
         let frf = match &d.frf {
             None => None,
-            Some(f) => {
-                for (p, v) in
-                    [("/frf/output_from_tip_m", f.output_from_tip_m), ("/frf/input_from_tip_m", f.input_from_tip_m)]
-                {
-                    if !v.is_finite() || v < 0.0 || v > tip {
-                        return Err(DtoError::new(p, format!("{v} m is not on the bar (0 … {tip} m from the tip)")));
-                    }
-                }
-                if f.damping_ratios.is_empty() {
-                    return Err(DtoError::new("/frf/damping_ratios", "give at least one damping ratio".into()));
-                }
-                for (i, z) in f.damping_ratios.iter().enumerate() {
-                    if !z.is_finite() || *z <= 0.0 || *z >= 1.0 {
-                        return Err(DtoError::new(
-                            format!("/frf/damping_ratios/{i}"),
-                            format!("must be in (0, 1), got {z}"),
-                        ));
-                    }
-                }
-                Some(FrfRequest {
-                    output_from_tip_m: f.output_from_tip_m,
-                    input_from_tip_m: f.input_from_tip_m,
-                    damping_ratios: f.damping_ratios.clone(),
-                    frequencies_hz: f.frequency_hz.values("/frf/frequency_hz")?,
-                })
-            }
+            Some(f) => Some(FrfRequest {
+                output_from_tip_m: f.output_from_tip_m,
+                input_from_tip_m: f.input_from_tip_m,
+                damping_ratios: f.damping_ratios.clone(),
+                frequencies_hz: f.frequency_hz.values("/frf/frequency_hz")?,
+            }),
         };
-        Ok(ModalJob { bar, modes: d.modes, shape_points, evaluate_from_tip_m: d.evaluate_from_tip_m.clone(), frf })
+        ModalJob::new(bar, d.modes, d.shape_points.unwrap_or(101), d.evaluate_from_tip_m.clone(), frf).map_err(|e| {
+            match e {
+                JobError::Invalid { field, reason } => DtoError::new(super::pointer_of(&field, "/model"), reason),
+                other => DtoError::new("", other.to_string()),
+            }
+        })
     }
 }
 

@@ -35,6 +35,7 @@ pub use super::reconcile_result::{
 };
 use super::recordings::FileResolver;
 use crate::documents::manifest::{OptionsDto, RecordingDto};
+use crate::documents::patch::{BarPatchDoc, ClampPatchDoc, ModelPatchDoc};
 use crate::formats::FormatError;
 use crate::formats::read::{ReadOptions, read_recording};
 use crate::jobs::reconcile::ReconcileJob;
@@ -63,14 +64,11 @@ pub struct BaselineDoc {
 #[serde(deny_unknown_fields)]
 pub struct OverridesDoc {
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
-    pub bar: Option<Value>,
+    pub bar: Option<BarPatchDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
-    pub clamp: Option<Value>,
+    pub clamp: Option<ClampPatchDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
-    pub model: Option<Value>,
+    pub model: Option<ModelPatchDoc>,
 }
 
 /// One derived measurement of a mode.
@@ -110,8 +108,7 @@ pub struct RecordDoc {
     pub measured: Option<MeasuredDoc>,
     /// One recordings-manifest entry (`file`, `format`, `channels`, `chain`, …).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
-    pub recording: Option<Value>,
+    pub recording: Option<RecordingDto>,
     /// Records with the same configuration are one set-up (e.g. two hits at one overhang): they share modal damping
     /// and are held out together. Default: records with identical `overrides` are one configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -216,8 +213,7 @@ pub struct ReconcileOptionsDoc {
     /// Refit every validation fold (slower) instead of one Gauss–Newton step; default false.
     pub validation_refit: Option<bool>,
     /// Recording analysis options (the recordings manifest's `options`).
-    #[schema(value_type = Option<Object>)]
-    pub analysis: Option<Value>,
+    pub analysis: Option<OptionsDto>,
 }
 
 /// `{"kind": "reconcile", ...}`: locate, explain and model the mismatch between the model and measurements.
@@ -258,17 +254,18 @@ fn merge_patch(target: &mut Value, patch: &Value) {
     }
 }
 
-fn merged<T: Serialize + for<'de> Deserialize<'de>>(
+fn merged<T: Serialize + for<'de> Deserialize<'de>, P: Serialize>(
     base: &T,
-    patch: Option<&Value>,
+    patch: Option<&P>,
     pointer: &str,
 ) -> Result<T, DtoError> {
     let Some(p) = patch else {
         return serde_json::from_value(serde_json::to_value(base).map_err(|e| DtoError::new(pointer, e.to_string()))?)
             .map_err(|e| DtoError::new(pointer, e.to_string()));
     };
+    let p = serde_json::to_value(p).map_err(|e| DtoError::new(pointer, e.to_string()))?;
     let mut v = serde_json::to_value(base).map_err(|e| DtoError::new(pointer, e.to_string()))?;
-    merge_patch(&mut v, p);
+    merge_patch(&mut v, &p);
     serde_json::from_value(v).map_err(|e| DtoError::new(pointer, e.to_string()))
 }
 
@@ -348,17 +345,13 @@ fn options_of(doc: Option<&ReconcileOptionsDoc>) -> Result<(ReconcileOptions, An
         o.cavity = g;
     }
     let analysis = match &d.analysis {
-        None | Some(Value::Null) => AnalysisOptions::default(),
-        Some(v) => {
-            let dto: OptionsDto =
-                serde_json::from_value(v.clone()).map_err(|e| DtoError::new("/options/analysis", e.to_string()))?;
-            dto.to_options().map_err(|e| match e {
-                FormatError::Manifest { pointer, reason } => {
-                    DtoError::new(pointer.replacen("/options", "/options/analysis", 1), reason)
-                }
-                other => DtoError::new("/options/analysis", other.to_string()),
-            })?
-        }
+        None => AnalysisOptions::default(),
+        Some(dto) => dto.to_options().map_err(|e| match e {
+            FormatError::Manifest { pointer, reason } => {
+                DtoError::new(pointer.replacen("/options", "/options/analysis", 1), reason)
+            }
+            other => DtoError::new("/options/analysis", other.to_string()),
+        })?,
     };
     Ok((o, analysis))
 }
@@ -366,7 +359,7 @@ fn options_of(doc: Option<&ReconcileOptionsDoc>) -> Result<(ReconcileOptions, An
 impl ReconcileJobDoc {
     /// The recording `file` references, in order (the service prefetches them).
     pub fn file_refs(&self) -> Vec<String> {
-        self.records.iter().filter_map(|r| r.recording.as_ref()?.get("file")?.as_str().map(str::to_string)).collect()
+        self.records.iter().filter_map(|r| r.recording.as_ref().map(|x| x.file.clone())).collect()
     }
 
     /// Build the validated job; `files` reads recording files ([`super::recordings::NoFiles`] for documents with derived measurements
@@ -414,10 +407,8 @@ impl ReconcileJobDoc {
                     ),
                     None,
                 ),
-                (None, Some(v)) => {
+                (None, Some(dto)) => {
                     let rp = format!("{p}/recording");
-                    let dto: RecordingDto =
-                        serde_json::from_value(v.clone()).map_err(|e| DtoError::new(&rp, e.to_string()))?;
                     let spec = dto.to_spec(&rp).map_err(|e| format_error(e, &rp))?;
                     let bytes = files.read(&spec.file).map_err(|e| DtoError::new(format!("{rp}/file"), e))?;
                     let (rec, _warnings) = read_recording(&r.name, &bytes, &spec, &ReadOptions::default())

@@ -9,11 +9,11 @@ use serde_json::Value;
 use utoipa::ToSchema;
 
 use super::DtoError;
-use crate::documents::manifest::parse_manifest;
+use crate::documents::manifest::{OptionsDto, RecordingDto, parse_manifest};
 use crate::formats::FormatError;
 use crate::formats::read::{ReadOptions, read_recording};
 use crate::jobs::recordings::{ReadRecording, RecordingAnalysisJob, RecordingAnalysisOutput};
-use crate::physics::signal::{AnalysisKind, RecordingAnalysis, Warning};
+use crate::physics::signal::{AnalysisKind, RecordingAnalysis, Warning, WarningCode};
 
 /// Reads the bytes behind a manifest's `file` reference.
 pub trait FileResolver {
@@ -47,21 +47,21 @@ impl FileResolver for DirResolver {
     "channels": [{"index": 1, "quantity": "acceleration", "unit": "g"}], "notes": "steel cantilever free decay"}],
     "options": {"kind": "free_decay", "frequency_range_hz": [2, 300], "max_modes": 3}}))]
 pub struct RecordingAnalysisJobDoc {
-    /// The bar as the user knows it (same names as the modal job; passed through).
+    /// Free-form notes on the bar as the user knows it (any keys, e.g. the modal job's names or a description): kept
+    /// with the job, not read by the analysis, which needs no model.
     #[serde(default, skip_serializing_if = "Value::is_null")]
     #[schema(value_type = Object)]
     pub bar: Value,
+    /// Free-form notes on the clamp (any keys): kept with the job, not read by the analysis.
     #[serde(default, skip_serializing_if = "Value::is_null")]
     #[schema(value_type = Object)]
     pub clamp: Value,
     /// Per recording: `file`, `format` (csv|wav|npy|lvm|uff58|frf), `channels` [{column|index, quantity, unit,
     /// calibration}], `sample_rate_hz`, `time_column`, `overhang_m`, `sensor_from_tip_m`, `impact_from_tip_m`, `notes`.
-    #[schema(value_type = Vec<Object>)]
-    pub recordings: Vec<Value>,
+    pub recordings: Vec<RecordingDto>,
     /// Analysis options (kind auto|impact|free_decay|cutting, frequency_range_hz, max_modes, windows, thresholds …).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
-    pub options: Option<Value>,
+    pub options: Option<OptionsDto>,
 }
 
 fn format_err(e: FormatError) -> DtoError {
@@ -74,7 +74,7 @@ fn format_err(e: FormatError) -> DtoError {
 impl RecordingAnalysisJobDoc {
     /// The `file` references, in order (the service prefetches them).
     pub fn file_refs(&self) -> Vec<String> {
-        self.recordings.iter().filter_map(|r| r.get("file").and_then(Value::as_str).map(str::to_string)).collect()
+        self.recordings.iter().map(|r| r.file.clone()).collect()
     }
 
     /// Validate, read every file through `files`, and build the job.
@@ -239,10 +239,76 @@ pub struct RecordedModeDoc {
     pub identification: Option<IdentificationDoc>,
 }
 
+/// What a warning is about (a closed set: clients may match on it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum WarningCodeDoc {
+    /// Flat runs at the extreme values: the sensor or ADC saturated.
+    Clipping,
+    /// A second force pulse above a fraction of the first inside one record.
+    DoubleHit,
+    /// Fewer pre-trigger samples than requested before the hit onset.
+    ShortPretrigger,
+    /// Time stamps not uniform; the series was resampled.
+    IrregularSampling,
+    /// A gap in the time stamps was bridged by interpolation.
+    SamplingGap,
+    /// The −3 dB width spans too few frequency bins for half-power damping.
+    ResolutionLimitedHalfPower,
+    /// Coherence below the threshold at a mode.
+    LowCoherence,
+    /// Drift / low-frequency content removed (detrend or high-pass in integration).
+    DriftRemoved,
+    /// Exponential window applied; its added damping was subtracted.
+    ExponentialWindowCorrected,
+    /// Coherence is trivially 1 with a single average.
+    SingleAverage,
+    /// Response not decayed at the end of the record (leakage).
+    TruncatedDecay,
+    /// A damping/frequency method could not produce a valid estimate.
+    MethodInvalid,
+    /// Nonlinear fit did not converge or produced unphysical parameters.
+    FitNotConverged,
+    /// Signal barely above the noise floor.
+    LowSignalToNoise,
+    /// Fewer modes found than requested.
+    FewerModesThanRequested,
+    /// Cutting record classified as unstable (chatter).
+    ChatterDetected,
+    /// A spectral peak whose envelope does not decay: a stationary tone, not a mode.
+    StationaryTone,
+    /// Close lines that are one mode whose decay is not exponential (e.g. dry friction), merged into one.
+    NonExponentialDecay,
+}
+
+impl From<WarningCode> for WarningCodeDoc {
+    fn from(c: WarningCode) -> Self {
+        match c {
+            WarningCode::Clipping => WarningCodeDoc::Clipping,
+            WarningCode::DoubleHit => WarningCodeDoc::DoubleHit,
+            WarningCode::ShortPretrigger => WarningCodeDoc::ShortPretrigger,
+            WarningCode::IrregularSampling => WarningCodeDoc::IrregularSampling,
+            WarningCode::SamplingGap => WarningCodeDoc::SamplingGap,
+            WarningCode::ResolutionLimitedHalfPower => WarningCodeDoc::ResolutionLimitedHalfPower,
+            WarningCode::LowCoherence => WarningCodeDoc::LowCoherence,
+            WarningCode::DriftRemoved => WarningCodeDoc::DriftRemoved,
+            WarningCode::ExponentialWindowCorrected => WarningCodeDoc::ExponentialWindowCorrected,
+            WarningCode::SingleAverage => WarningCodeDoc::SingleAverage,
+            WarningCode::TruncatedDecay => WarningCodeDoc::TruncatedDecay,
+            WarningCode::MethodInvalid => WarningCodeDoc::MethodInvalid,
+            WarningCode::FitNotConverged => WarningCodeDoc::FitNotConverged,
+            WarningCode::LowSignalToNoise => WarningCodeDoc::LowSignalToNoise,
+            WarningCode::FewerModesThanRequested => WarningCodeDoc::FewerModesThanRequested,
+            WarningCode::ChatterDetected => WarningCodeDoc::ChatterDetected,
+            WarningCode::StationaryTone => WarningCodeDoc::StationaryTone,
+            WarningCode::NonExponentialDecay => WarningCodeDoc::NonExponentialDecay,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct WarningDoc {
-    /// snake_case code, e.g. `clipping`, `double_hit`, `irregular_sampling`.
-    pub code: String,
+    pub code: WarningCodeDoc,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub channel: Option<String>,
     pub message: String,
@@ -308,28 +374,8 @@ pub struct RecordingAnalysisResultDoc {
     pub recordings: Vec<RecordingResultDoc>,
 }
 
-fn snake(s: &str) -> String {
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if c.is_uppercase() {
-            if i > 0 {
-                out.push('_');
-            }
-            out.extend(c.to_lowercase());
-        } else {
-            out.push(c);
-        }
-    }
-    out
-}
-
 pub fn warning_doc(w: &Warning) -> WarningDoc {
-    WarningDoc {
-        code: snake(&format!("{:?}", w.code)),
-        channel: w.channel.clone(),
-        message: w.message.clone(),
-        value: w.value,
-    }
+    WarningDoc { code: w.code.into(), channel: w.channel.clone(), message: w.message.clone(), value: w.value }
 }
 
 fn damping(d: &Option<crate::physics::signal::DampingEstimate>) -> Option<DampingDoc> {
@@ -466,5 +512,51 @@ fn recording_doc(file: &str, a: &RecordingAnalysis) -> RecordingResultDoc {
 impl From<&RecordingAnalysisOutput> for RecordingAnalysisResultDoc {
     fn from(o: &RecordingAnalysisOutput) -> Self {
         RecordingAnalysisResultDoc { recordings: o.analyses.iter().map(|(f, a)| recording_doc(f, a)).collect() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The wire names are what they were when the code was written from the domain name (`DoubleHit` →
+    /// `double_hit`), for every code.
+    #[test]
+    fn warning_codes_keep_their_wire_names() {
+        fn snake(s: &str) -> String {
+            let mut out = String::new();
+            for (i, c) in s.chars().enumerate() {
+                if c.is_uppercase() && i > 0 {
+                    out.push('_');
+                }
+                out.extend(c.to_lowercase());
+            }
+            out
+        }
+        use WarningCode::*;
+        let all = [
+            Clipping,
+            DoubleHit,
+            ShortPretrigger,
+            IrregularSampling,
+            SamplingGap,
+            ResolutionLimitedHalfPower,
+            LowCoherence,
+            DriftRemoved,
+            ExponentialWindowCorrected,
+            SingleAverage,
+            TruncatedDecay,
+            MethodInvalid,
+            FitNotConverged,
+            LowSignalToNoise,
+            FewerModesThanRequested,
+            ChatterDetected,
+            StationaryTone,
+            NonExponentialDecay,
+        ];
+        for c in all {
+            let wire = serde_json::to_value(WarningCodeDoc::from(c)).unwrap();
+            assert_eq!(wire, serde_json::Value::String(snake(&format!("{c:?}"))));
+        }
     }
 }

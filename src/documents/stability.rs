@@ -254,40 +254,15 @@ impl StabilityJobDoc {
 impl TryFrom<&StabilityJobDoc> for StabilityJob {
     type Error = DtoError;
     fn try_from(d: &StabilityJobDoc) -> Result<Self, DtoError> {
-        let job = StabilityJob {
-            source: d.source().mode_source(None)?,
-            force_angle_deg: d.force_angle_deg,
-            specific_cutting_force_n_m2: d.cutting.specific_cutting_force_n_m2,
-            spindle_speed_rpm: speed_range(&d.spindle_speed_rpm, "/spindle_speed_rpm")?,
-            max_points_per_lobe: d.max_points_per_lobe.unwrap_or(400),
-        };
-        validate(&job)?;
-        Ok(job)
+        StabilityJob::new(
+            d.source().mode_source(None)?,
+            d.force_angle_deg,
+            d.cutting.specific_cutting_force_n_m2,
+            speed_range(&d.spindle_speed_rpm, "/spindle_speed_rpm")?,
+            d.max_points_per_lobe.unwrap_or(400),
+        )
+        .map_err(job_err)
     }
-}
-
-/// Check the cutting data and explicit modes at submission (the bar modes are checked when solved).
-fn validate(job: &StabilityJob) -> Result<(), DtoError> {
-    let probe = match &job.source {
-        ModeSource::Explicit(m) => m.clone(),
-        // a placeholder mode lets the kernel validate K_f, the angle and the range without solving the bar
-        ModeSource::Bar { .. } => {
-            vec![Mode { natural_frequency_hz: 1000.0, stiffness_n_m: 1e6, damping_ratio: 0.01, direction_deg: 0.0 }]
-        }
-    };
-    let p = crate::physics::stability::StabilityProblem {
-        modes: probe,
-        force_angle_deg: job.force_angle_deg,
-        specific_cutting_force_n_m2: job.specific_cutting_force_n_m2,
-        spindle_speed_rpm: job.spindle_speed_rpm,
-        max_points_per_lobe: job.max_points_per_lobe,
-        lobe_depth_ceiling_m: None,
-    };
-    crate::physics::stability::limit_depth_at(&p, job.spindle_speed_rpm.from_rpm).map(|_| ()).or_else(|e| match e {
-        // no limit exactly at the range end is not an input error
-        crate::physics::stability::StabilityError::NoLimitAtSpeed { .. } => Ok(()),
-        other => Err(job_err(crate::jobs::stability::job_error(other))),
-    })
 }
 
 /// Safe-depth cutting data: K_f, the speed (directly or from cutting speed and bore), and a safety factor ≥ 1.
@@ -414,14 +389,15 @@ impl SafeDepthRequestDoc {
         if !(sf.is_finite() && sf >= 1.0) {
             return Err(DtoError::new("/cutting/safety_factor", format!("must be >= 1 (limit / factor), got {sf}")));
         }
-        let job = StabilityJob {
-            source: self.source().mode_source(zeta_eq)?,
-            force_angle_deg: self.force_angle_deg,
-            specific_cutting_force_n_m2: c.specific_cutting_force_n_m2,
-            spindle_speed_rpm: range,
-            max_points_per_lobe: 50,
-        };
-        validate(&job).map_err(|e| {
+        let job = StabilityJob::new(
+            self.source().mode_source(zeta_eq)?,
+            self.force_angle_deg,
+            c.specific_cutting_force_n_m2,
+            range,
+            50,
+        )
+        .map_err(job_err)
+        .map_err(|e| {
             if e.pointer.starts_with("/cutting/specific") || e.pointer.starts_with("/spindle_speed_rpm") {
                 DtoError { pointer: e.pointer.replace("/spindle_speed_rpm", "/search_range_rpm"), reason: e.reason }
             } else {

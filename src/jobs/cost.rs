@@ -31,32 +31,32 @@ pub fn cost(spec: &JobSpec) -> JobCost {
     match spec {
         JobSpec::Modal(job) => modal(job, super::parts(spec)),
         JobSpec::ForcedResponse(job) => {
-            let periods = match &job.drive {
+            let periods = match &job.drive() {
                 Drive::Harmonic { .. } => {
-                    job.setup.simulation.transient_periods + job.setup.simulation.measured_periods
+                    job.setup().simulation.transient_periods + job.setup().simulation.measured_periods
                 }
                 // a sampled force: about one period per millisecond near the first mode of a boring bar
                 Drive::Series { duration_s, .. } => duration_s * 1000.0,
             };
-            let runs = job.setup.ensemble.max(1) as f64;
+            let runs = job.setup().ensemble.max(1) as f64;
             let driver = if runs > 1.0 { "ensemble" } else { "simulation.measured_periods" };
-            JobCost { work_units: runs * per_run(&job.setup, periods, true), parts: 1, driver }
+            JobCost { work_units: runs * per_run(job.setup(), periods, true), parts: 1, driver }
         }
         JobSpec::FrfSweep(job) => sweep(job, super::parts(spec)),
         JobSpec::ParametricMap(job) => {
-            let s = &job.setup.simulation;
+            let s = &job.setup().simulation;
             let periods = s.transient_periods + s.measured_periods;
             // each cell: a coarse grid plus golden-section steps, each an ensemble of damped runs
-            let evaluations = (job.search.coarse_points + job.search.refine_steps) as f64;
-            let per_cell = evaluations * job.setup.ensemble.max(1) as f64 * per_run(&job.setup, periods, true);
+            let evaluations = (job.search().coarse_points + job.search().refine_steps) as f64;
+            let per_cell = evaluations * job.setup().ensemble.max(1) as f64 * per_run(job.setup(), periods, true);
             let cells = super::parts(spec);
-            let driver = if job.setup.ensemble > cells { "ensemble" } else { "axes" };
+            let driver = if job.setup().ensemble > cells { "ensemble" } else { "axes" };
             JobCost { work_units: cells as f64 * per_cell, parts: cells, driver }
         }
         JobSpec::Stability(job) => {
             // lobes are cheap (a few thousand FRF evaluations); a damper sweep for ζ_eq dominates when present
-            let lobes = 1.0 + 1e-3 * job.max_points_per_lobe as f64 * 10.0;
-            let sweep_units = match &job.source {
+            let lobes = 1.0 + 1e-3 * job.max_points_per_lobe() as f64 * 10.0;
+            let sweep_units = match job.source() {
                 ModeSource::Bar { damper_sweep: Some(s), mode1_damping_override: None, .. } => {
                     sweep(s, super::parts(&JobSpec::FrfSweep((**s).clone()))).work_units
                 }
@@ -120,22 +120,22 @@ fn per_run(setup: &ImpactSetup, periods: f64, with_damper: bool) -> f64 {
 
 /// A sweep: its parts are (frequency point × ensemble member) runs, plus a standard-bar run per point.
 fn sweep(job: &FrfSweepJob, parts: usize) -> JobCost {
-    let s = &job.setup.simulation;
+    let s = &job.setup().simulation;
     let periods = s.transient_periods + s.measured_periods;
-    let points = job.frequency_ratios.len() as f64;
-    let members = if job.setup.damper.is_some() { job.setup.ensemble as f64 } else { 0.0 };
-    let standard = job.include_standard || job.setup.damper.is_none();
-    let per_point =
-        members * per_run(&job.setup, periods, true) + if standard { per_run(&job.setup, periods, false) } else { 0.0 };
+    let points = job.frequency_ratios().len() as f64;
+    let members = if job.setup().damper.is_some() { job.setup().ensemble as f64 } else { 0.0 };
+    let standard = job.include_standard() || job.setup().damper.is_none();
+    let per_point = members * per_run(job.setup(), periods, true)
+        + if standard { per_run(job.setup(), periods, false) } else { 0.0 };
     let driver = if points >= members { "frequency_ratio.count" } else { "ensemble" };
     JobCost { work_units: points * per_point, parts, driver }
 }
 
 /// Modal: a few ms per mode for the root search, plus the FRF (modes × frequencies) and the sampled shapes.
 fn modal(job: &ModalJob, parts: usize) -> JobCost {
-    let modes = job.modes as f64;
-    let frf_points = job.frf.as_ref().map_or(0, |f| f.frequencies_hz.len()) as f64;
-    let shape_points = (job.shape_points + job.evaluate_from_tip_m.len()) as f64;
+    let modes = job.modes() as f64;
+    let frf_points = job.frf().map_or(0, |f| f.frequencies_hz.len()) as f64;
+    let shape_points = (job.shape_points() + job.evaluate_from_tip_m().len()) as f64;
     let solve = 2.0 * modes;
     let frf = 2e-3 * modes * frf_points;
     let shapes = 1e-3 * modes * shape_points;
@@ -156,18 +156,21 @@ mod tests {
     use crate::physics::beam::BoringBar;
 
     fn job(modes: usize, frf_points: usize) -> JobSpec {
-        JobSpec::Modal(ModalJob {
-            bar: BoringBar::thesis(0.112, 4.25e10),
-            modes,
-            shape_points: 101,
-            evaluate_from_tip_m: vec![],
-            frf: (frf_points > 0).then(|| FrfRequest {
-                output_from_tip_m: 0.0,
-                input_from_tip_m: 0.0,
-                damping_ratios: vec![0.01],
-                frequencies_hz: vec![100.0; frf_points],
-            }),
-        })
+        JobSpec::Modal(
+            ModalJob::new(
+                BoringBar::thesis(0.112, 4.25e10),
+                modes,
+                101,
+                vec![],
+                (frf_points > 0).then(|| FrfRequest {
+                    output_from_tip_m: 0.0,
+                    input_from_tip_m: 0.0,
+                    damping_ratios: vec![0.01],
+                    frequencies_hz: vec![100.0; frf_points],
+                }),
+            )
+            .unwrap(),
+        )
     }
 
     #[test]

@@ -20,8 +20,9 @@ use super::JobError;
 use super::impact::{BuiltSystem, DamperSpec, build, initial_state};
 use crate::physics::beam::BoringBar;
 use crate::physics::impact::{
-    BallStats, Excitation, ForceSeries, HarmonicForce, ImpactError, RunSettings, SimOutput, SolverStats, simulate,
+    Excitation, ForceSeries, HarmonicForce, ImpactError, RunSettings, SimOutput, SolverStats, simulate,
 };
+pub use crate::physics::response::{Peak, Stats, find_peak, trajectory_class, zeta_from_gain};
 use crate::physics::{Cancel, Progress, progress::SubProgress};
 
 /// Run length and resolution.
@@ -48,7 +49,8 @@ impl Default for SimulationSettings {
     }
 }
 
-/// Everything common to the impact jobs.
+/// Everything common to the impact jobs: a plain value, checked when a job is built from it (the jobs keep it
+/// private, so a built job's setup stays checked).
 #[derive(Debug, Clone)]
 pub struct ImpactSetup {
     pub bar: BoringBar,
@@ -72,59 +74,84 @@ pub enum Drive {
     Series { series: ForceSeries, duration_s: f64, transient_s: f64, sample_dt_s: f64 },
 }
 
+/// A validated forced-response job: built only by [`ForcedResponseJob::new`], which checks everything once, so the
+/// run trusts it.
 #[derive(Debug, Clone)]
 pub struct ForcedResponseJob {
-    pub setup: ImpactSetup,
-    pub drive: Drive,
+    setup: ImpactSetup,
+    drive: Drive,
 }
 
-#[derive(Debug, Clone)]
-pub struct FrfSweepJob {
-    pub setup: ImpactSetup,
-    pub frequency_ratios: Vec<f64>,
-    /// Also run the standard bar (no balls) at every point.
-    pub include_standard: bool,
-}
-
-/// Mean, median, standard deviation (n − 1), min and max of a sample.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Stats {
-    pub mean: f64,
-    pub median: f64,
-    pub std: f64,
-    pub min: f64,
-    pub max: f64,
-    pub n: usize,
-}
-
-impl Stats {
-    pub fn of(v: &[f64]) -> Stats {
-        let n = v.len();
-        if n == 0 {
-            return Stats::default();
+impl ForcedResponseJob {
+    /// Check the setup (bar, damping, damper, forces, run settings, ensemble) and the drive; errors name the job
+    /// document's fields.
+    pub fn new(setup: ImpactSetup, drive: Drive) -> Result<Self, JobError> {
+        check_setup(&setup)?;
+        let bad = |f: &str, r: String| Err(JobError::Invalid { field: f.into(), reason: r });
+        match &drive {
+            Drive::Harmonic { frequency_ratio } => check_ratio("excitation.frequency_ratio", *frequency_ratio)?,
+            Drive::Series { series, duration_s: dur, transient_s: tr, sample_dt_s: sdt } => {
+                if !(dur.is_finite() && *dur > 0.0 && *dur <= 100.0) {
+                    return bad("excitation.series.duration_s", format!("must be in (0, 100] s, got {dur}"));
+                }
+                if !(tr.is_finite() && *tr >= 0.0 && tr < dur) {
+                    return bad("excitation.series.transient_s", format!("must be in [0, duration), got {tr}"));
+                }
+                if !(sdt.is_finite() && *sdt > 0.0 && *sdt < dur - tr) {
+                    return bad("excitation.series.sample_dt_s", format!("must be in (0, measured span), got {sdt}"));
+                }
+                Excitation { harmonics: vec![], series: Some(series.clone()) }
+                    .validate()
+                    .map_err(|e| JobError::Invalid { field: "excitation.series".into(), reason: e.to_string() })?;
+            }
         }
-        let mean = v.iter().sum::<f64>() / n as f64;
-        let mut s = v.to_vec();
-        s.sort_by(f64::total_cmp);
-        let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
-        let var = if n > 1 { v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64 } else { 0.0 };
-        Stats { mean, median, std: var.sqrt(), min: s[0], max: s[n - 1], n }
+        Ok(ForcedResponseJob { setup, drive })
+    }
+
+    pub fn setup(&self) -> &ImpactSetup {
+        &self.setup
+    }
+
+    pub fn drive(&self) -> &Drive {
+        &self.drive
     }
 }
 
-/// Ball trajectory classes 1–4 of the thesis's Table 8, by impact rate per forcing period λ in the measured
-/// window and contact fraction φ (our criterion; the thesis describes the classes only qualitatively):
-/// 1 "collides continuously" λ ≥ 1 or φ ≥ 0.3; 2 fewer, 0.3 ≤ λ < 1; 3 even fewer, 0.05 ≤ λ < 0.3; 4 few, λ < 0.05.
-pub fn trajectory_class(stats: &BallStats, measured_periods: f64) -> u8 {
-    let rate = stats.impacts_measured as f64 / measured_periods.max(1e-12);
-    if rate >= 1.0 || stats.contact_fraction >= 0.3 {
-        1
-    } else if rate >= 0.3 {
-        2
-    } else if rate >= 0.05 {
-        3
-    } else {
-        4
+/// A validated FRF sweep: built only by [`FrfSweepJob::new`]; its parts and merge trust it.
+#[derive(Debug, Clone)]
+pub struct FrfSweepJob {
+    setup: ImpactSetup,
+    frequency_ratios: Vec<f64>,
+    /// Also run the standard bar (no balls) at every point.
+    include_standard: bool,
+}
+
+impl FrfSweepJob {
+    /// Check the setup and the frequency points (1…10000, each in (0.05, 20)).
+    pub fn new(setup: ImpactSetup, frequency_ratios: Vec<f64>, include_standard: bool) -> Result<Self, JobError> {
+        check_setup(&setup)?;
+        if frequency_ratios.is_empty() || frequency_ratios.len() > 10_000 {
+            return Err(JobError::Invalid {
+                field: "frequency_ratio".into(),
+                reason: format!("needs 1…10000 points, got {}", frequency_ratios.len()),
+            });
+        }
+        for (i, r) in frequency_ratios.iter().enumerate() {
+            check_ratio(&format!("frequency_ratio[{i}]"), *r)?;
+        }
+        Ok(FrfSweepJob { setup, frequency_ratios, include_standard })
+    }
+
+    pub fn setup(&self) -> &ImpactSetup {
+        &self.setup
+    }
+
+    pub fn frequency_ratios(&self) -> &[f64] {
+        &self.frequency_ratios
+    }
+
+    pub fn include_standard(&self) -> bool {
+        self.include_standard
     }
 }
 
@@ -181,7 +208,9 @@ fn facts(b: &BuiltSystem, setup: &ImpactSetup) -> ModelFacts {
     }
 }
 
-pub fn check_setup(s: &ImpactSetup) -> Result<(), JobError> {
+/// Every check of a setup: damping ratios and damper against the bar, forces, run settings, ensemble.
+pub(super) fn check_setup(s: &ImpactSetup) -> Result<(), JobError> {
+    super::impact::validate(&s.bar, s.modes, &s.modal_damping, s.damper.as_ref())?;
     let bad = |f: &str, r: String| Err(JobError::Invalid { field: f.into(), reason: r });
     for (f, v) in [("excitation.force_x_n", s.force_x_n), ("excitation.force_y_n", s.force_y_n)] {
         if !v.is_finite() || v.abs() > 1e5 {
@@ -204,6 +233,12 @@ pub fn check_setup(s: &ImpactSetup) -> Result<(), JobError> {
             format!("must be in (1e-12, 1e-3], got {}", sim.relative_tolerance),
         );
     }
+    if !(2..=1_000_000).contains(&sim.max_output_points) {
+        return bad(
+            "simulation.max_output_points",
+            format!("must be 2…1000000 (a bound, not a clamp), got {}", sim.max_output_points),
+        );
+    }
     if !(1..=64).contains(&sim.windows) {
         return bad("simulation.windows", format!("must be 1…64, got {}", sim.windows));
     }
@@ -217,7 +252,7 @@ fn map_impact(e: ImpactError) -> JobError {
     match e {
         ImpactError::Cancelled => JobError::Cancelled,
         ImpactError::Invalid { field, reason } => JobError::Invalid { field, reason },
-        other => JobError::Failed(other.to_string()),
+        other => JobError::Impact(other),
     }
 }
 
@@ -256,7 +291,7 @@ fn run_harmonic(
     simulate(&built.system, &exc, &init, &set, progress, cancel).map_err(map_impact)
 }
 
-pub fn check_ratio(field: &str, r: f64) -> Result<(), JobError> {
+fn check_ratio(field: &str, r: f64) -> Result<(), JobError> {
     if !(r.is_finite() && r > 0.05 && r < 20.0) {
         return Err(JobError::Invalid { field: field.into(), reason: format!("must be in (0.05, 20), got {r}") });
     }
@@ -287,12 +322,10 @@ pub fn run_forced(
     cancel: &dyn Cancel,
 ) -> Result<ForcedResponseOutput, JobError> {
     let setup = &job.setup;
-    check_setup(setup)?;
     let built = build(&setup.bar, setup.modes, &setup.modal_damping, setup.damper.as_ref())?;
     let n = if setup.damper.is_some() { setup.ensemble } else { 1 };
     let (outs, ratio, f_hz, measured_periods) = match &job.drive {
         Drive::Harmonic { frequency_ratio } => {
-            check_ratio("frequency_ratio", *frequency_ratio)?;
             let outs: Vec<Result<SimOutput, JobError>> = (0..n)
                 .into_par_iter()
                 .map(|m| {
@@ -369,20 +402,6 @@ pub fn sweep_parts(job: &FrfSweepJob) -> usize {
     parts_per_point(job).0 * job.frequency_ratios.len()
 }
 
-pub fn check_sweep(job: &FrfSweepJob) -> Result<(), JobError> {
-    check_setup(&job.setup)?;
-    if job.frequency_ratios.is_empty() || job.frequency_ratios.len() > 10_000 {
-        return Err(JobError::Invalid {
-            field: "frequency_ratio".into(),
-            reason: format!("needs 1…10000 points, got {}", job.frequency_ratios.len()),
-        });
-    }
-    for (i, r) in job.frequency_ratios.iter().enumerate() {
-        check_ratio(&format!("frequency_ratio[{i}]"), *r)?;
-    }
-    Ok(())
-}
-
 /// Run part `index` of a sweep.
 pub fn run_sweep_part(
     job: &FrfSweepJob,
@@ -390,7 +409,6 @@ pub fn run_sweep_part(
     progress: &dyn Progress,
     cancel: &dyn Cancel,
 ) -> Result<SweepPart, JobError> {
-    check_sweep(job)?;
     let (per, standard) = parts_per_point(job);
     if index >= per * job.frequency_ratios.len() {
         return Err(JobError::Invalid { field: "part".into(), reason: format!("part {index} out of range") });
@@ -421,24 +439,6 @@ pub struct SweepPoint {
     pub contacts: u64,
 }
 
-/// The resonance peak of a swept FRF.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Peak {
-    pub gain: f64,
-    pub frequency_ratio: f64,
-    /// From Eq. (52): |G|max = 1/(2ζ√(1−ζ²)).
-    pub zeta_eq: f64,
-    /// Bootstrap standard error of ζ_eq over ensemble members (`None` for one member / the standard bar).
-    pub zeta_eq_std: Option<f64>,
-    /// Half-power bandwidth ζ ≈ (Ω2 − Ω1)/(2Ω_peak) when both −3 dB points lie inside the sweep.
-    pub half_power_zeta: Option<f64>,
-    /// Peak gain and ratio of the largest grid point.
-    pub grid_gain: f64,
-    pub grid_frequency_ratio: f64,
-    /// `true` when the peak is the vertex of the SDOF fit 1/|G|² = a Ω⁴ + b Ω² + c, `false` for the grid maximum.
-    pub fitted: bool,
-}
-
 #[derive(Debug, Clone)]
 pub struct FrfSweepOutput {
     pub facts: ModelFacts,
@@ -449,105 +449,12 @@ pub struct FrfSweepOutput {
     pub ensemble: usize,
 }
 
-/// ζ from Eq. (52) inverted: ζ² = (1 − √(1 − 1/G²))/2.
-pub fn zeta_from_gain(g: f64) -> f64 {
-    if g <= 1.0 {
-        return std::f64::consts::FRAC_1_SQRT_2;
-    }
-    ((1.0 - (1.0 - 1.0 / (g * g)).sqrt()) / 2.0).sqrt()
-}
-
-/// Peak of |G|(Ω): the vertex of a least-squares fit of 1/|G|² as a quadratic in Ω² over the contiguous points
-/// around the maximum with |G| ≥ |G|max/2 (exact for an SDOF), falling back to the grid maximum.
-pub fn find_peak(ratios: &[f64], gains: &[f64]) -> Peak {
-    let n = ratios.len();
-    let (imax, &gmax) = gains.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap_or((0, &0.0));
-    let grid = Peak {
-        gain: gmax,
-        frequency_ratio: ratios.get(imax).copied().unwrap_or(1.0),
-        zeta_eq: zeta_from_gain(gmax),
-        zeta_eq_std: None,
-        half_power_zeta: None,
-        grid_gain: gmax,
-        grid_frequency_ratio: ratios.get(imax).copied().unwrap_or(1.0),
-        fitted: false,
-    };
-    if n < 3 || gmax <= 0.0 {
-        return grid;
-    }
-    let (mut lo, mut hi) = (imax, imax);
-    while lo > 0 && gains[lo - 1] >= 0.5 * gmax {
-        lo -= 1;
-    }
-    while hi + 1 < n && gains[hi + 1] >= 0.5 * gmax {
-        hi += 1;
-    }
-    while hi - lo < 2 {
-        lo = lo.saturating_sub(1);
-        if hi - lo < 2 && hi + 1 < n {
-            hi += 1;
-        }
-        if lo == 0 && hi + 1 == n {
-            break;
-        }
-    }
-    if hi - lo < 2 {
-        return grid;
-    }
-    // least squares of y = 1/G² on u = Ω² (centred for conditioning)
-    let us: Vec<f64> = (lo..=hi).map(|i| ratios[i] * ratios[i]).collect();
-    let ys: Vec<f64> = (lo..=hi).map(|i| 1.0 / (gains[i] * gains[i])).collect();
-    let u0 = us.iter().sum::<f64>() / us.len() as f64;
-    let mut ata = nalgebra::Matrix3::<f64>::zeros();
-    let mut atb = nalgebra::Vector3::<f64>::zeros();
-    for (u, y) in us.iter().zip(&ys) {
-        let x = u - u0;
-        let row = nalgebra::Vector3::new(x * x, x, 1.0);
-        ata += row * row.transpose();
-        atb += row * *y;
-    }
-    let Some(coef) = ata.lu().solve(&atb) else { return grid };
-    let (a, b, c) = (coef[0], coef[1], coef[2]);
-    if a <= 0.0 {
-        return grid;
-    }
-    let xv = -b / (2.0 * a);
-    let yv = c - b * b / (4.0 * a);
-    let uv = xv + u0;
-    if yv <= 0.0 || uv < us[0] || uv > us[us.len() - 1] {
-        return grid;
-    }
-    let g = 1.0 / yv.sqrt();
-    let ratio = uv.sqrt();
-    // half-power: a x² + b x + c = 2 yv
-    let disc = b * b - 4.0 * a * (c - 2.0 * yv);
-    let half_power_zeta = if disc > 0.0 {
-        let (x1, x2) = ((-b - disc.sqrt()) / (2.0 * a), (-b + disc.sqrt()) / (2.0 * a));
-        let (u1, u2) = (x1 + u0, x2 + u0);
-        let (r_first, r_last) = (ratios[0] * ratios[0], ratios[n - 1] * ratios[n - 1]);
-        (u1 > 0.0 && u1 >= r_first && u2 <= r_last).then(|| (u2.sqrt() - u1.sqrt()) / (2.0 * ratio))
-    } else {
-        None
-    };
-    Peak {
-        gain: g,
-        frequency_ratio: ratio,
-        zeta_eq: zeta_from_gain(g),
-        zeta_eq_std: None,
-        half_power_zeta,
-        grid_gain: gmax,
-        grid_frequency_ratio: ratios[imax],
-        fitted: true,
-    }
-}
-
 /// Merge all parts (index order) into the sweep result.
 pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOutput, JobError> {
-    check_sweep(job)?;
     let (per, standard) = parts_per_point(job);
     let np = job.frequency_ratios.len();
     if parts.len() != per * np {
-        return Err(JobError::Failed(format!("sweep merge needs {} parts, got {}", per * np, parts.len())));
+        return Err(JobError::Internal(format!("sweep merge needs {} parts, got {}", per * np, parts.len())));
     }
     let setup = &job.setup;
     let built = build(&setup.bar, setup.modes, &setup.modal_damping, setup.damper.as_ref())?;
@@ -563,7 +470,7 @@ pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOut
         for (k, part) in chunk.iter().enumerate() {
             let expect_member = if standard && k == per - 1 { None } else { Some(k) };
             if part.point != p || part.member != expect_member {
-                return Err(JobError::Failed(format!("sweep part {} is out of order", p * per + k)));
+                return Err(JobError::Internal(format!("sweep part {} is out of order", p * per + k)));
             }
         }
         let damped: Vec<&SweepPart> = chunk.iter().filter(|c| c.member.is_some()).collect();
@@ -611,14 +518,13 @@ pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOut
         }
         pk
     } else {
-        standard_peak.ok_or_else(|| JobError::Failed("sweep without damper must include the standard bar".into()))?
+        standard_peak.ok_or_else(|| JobError::Internal("sweep without damper must include the standard bar".into()))?
     };
     Ok(FrfSweepOutput { facts: facts(&built, setup), points, peak, standard_peak, ensemble: setup.ensemble })
 }
 
 /// Run a whole sweep in this process (parts in parallel on the rayon pool, merged in index order).
 pub fn run_sweep(job: &FrfSweepJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Result<FrfSweepOutput, JobError> {
-    check_sweep(job)?;
     let n = sweep_parts(job);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let parts: Vec<Result<SweepPart, JobError>> = (0..n)

@@ -66,13 +66,35 @@ pub struct PeakSearch {
     pub continuation_transient_periods: f64,
 }
 
+/// A validated parametric map: built only by [`ParametricMapJob::new`], which checks the base setup, the axes, the
+/// search and that every cell builds, once; cells, parts and the merge trust it.
 #[derive(Debug, Clone)]
 pub struct ParametricMapJob {
     /// Base configuration (must include a damper); cells modify it.
-    pub setup: ImpactSetup,
+    setup: ImpactSetup,
     /// One to three axes (the first varies slowest).
-    pub axes: Vec<MapAxis>,
-    pub search: PeakSearch,
+    axes: Vec<MapAxis>,
+    search: PeakSearch,
+}
+
+impl ParametricMapJob {
+    pub fn new(setup: ImpactSetup, axes: Vec<MapAxis>, search: PeakSearch) -> Result<Self, JobError> {
+        let job = ParametricMapJob { setup, axes, search };
+        check(&job)?;
+        Ok(job)
+    }
+
+    pub fn setup(&self) -> &ImpactSetup {
+        &self.setup
+    }
+
+    pub fn axes(&self) -> &[MapAxis] {
+        &self.axes
+    }
+
+    pub fn search(&self) -> &PeakSearch {
+        &self.search
+    }
 }
 
 /// One evaluated frequency of a cell's search.
@@ -109,7 +131,7 @@ pub fn cells(job: &ParametricMapJob) -> usize {
     job.axes.iter().map(|a| a.values.len()).product()
 }
 
-pub fn check(job: &ParametricMapJob) -> Result<(), JobError> {
+fn check(job: &ParametricMapJob) -> Result<(), JobError> {
     let bad = |f: String, r: String| Err(JobError::Invalid { field: f, reason: r });
     check_setup(&job.setup)?;
     if job.setup.damper.is_none() {
@@ -261,7 +283,7 @@ fn evaluate(
         };
         let out = simulate(&built.system, &exc, &init, &set, &NoProgress, cancel).map_err(|e| match e {
             ImpactError::Cancelled => JobError::Cancelled,
-            other => JobError::Failed(other.to_string()),
+            other => JobError::Impact(other),
         })?;
         xs.push(out.rms_tip_m[0]);
         finals.push(out.final_state);
@@ -355,11 +377,11 @@ pub fn run_cell(
 pub fn merge(job: &ParametricMapJob, cells_in: Vec<MapCell>) -> Result<ParametricMapOutput, JobError> {
     let n = cells(job);
     if cells_in.len() != n {
-        return Err(JobError::Failed(format!("map merge needs {n} cells, got {}", cells_in.len())));
+        return Err(JobError::Internal(format!("map merge needs {n} cells, got {}", cells_in.len())));
     }
     for (i, c) in cells_in.iter().enumerate() {
         if c.index != i {
-            return Err(JobError::Failed(format!("map cell {i} is out of order")));
+            return Err(JobError::Internal(format!("map cell {i} is out of order")));
         }
     }
     let best_rms = (0..n).min_by(|&a, &b| cells_in[a].peak_rms_x_m.total_cmp(&cells_in[b].peak_rms_x_m)).unwrap_or(0);
@@ -374,7 +396,6 @@ pub fn run(
     cancel: &dyn Cancel,
 ) -> Result<ParametricMapOutput, JobError> {
     use rayon::prelude::*;
-    check(job)?;
     let n = cells(job);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let out: Vec<Result<MapCell, JobError>> = (0..n)

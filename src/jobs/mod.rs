@@ -67,9 +67,18 @@ pub enum JobError {
     Cancelled,
     #[error("{field}: {reason}")]
     Invalid { field: String, reason: String },
-    /// The computation failed for a reason that is not the input's fault (reported, never a panic).
-    #[error("{0}")]
-    Failed(String),
+    /// The impact solver could not integrate this input; the error carries its numbers (time, step, limit).
+    #[error(transparent)]
+    Impact(crate::physics::impact::ImpactError),
+    /// The stability computation failed (e.g. a non-finite intermediate, with the quantity and its value).
+    #[error(transparent)]
+    Stability(crate::physics::stability::StabilityError),
+    /// A reconcile run failed, with its cause (the record, the reasons each record was skipped, …).
+    #[error(transparent)]
+    Reconcile(crate::physics::reconcile::ReconcileError),
+    /// Parts or a merge that do not fit together: a bug, not the input's fault (reported, never a panic).
+    #[error("internal: {0}")]
+    Internal(String),
 }
 
 /// Output of one part of a split job (see [`parts`]). The service persists each part as it completes, so a
@@ -119,7 +128,7 @@ pub fn merge(spec: &JobSpec, parts: Vec<PartOutput>) -> Result<JobOutput, JobErr
                 .into_iter()
                 .map(|p| match p {
                     PartOutput::FrfSweep(s) => Ok(s),
-                    _ => Err(JobError::Failed("a sweep part of another kind".into())),
+                    _ => Err(JobError::Internal("a sweep part of another kind".into())),
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             Ok(JobOutput::FrfSweep(forced::merge_sweep(j, &ps)?))
@@ -129,7 +138,7 @@ pub fn merge(spec: &JobSpec, parts: Vec<PartOutput>) -> Result<JobOutput, JobErr
                 .into_iter()
                 .map(|p| match p {
                     PartOutput::MapCell(c) => Ok(c),
-                    _ => Err(JobError::Failed("a map part of another kind".into())),
+                    _ => Err(JobError::Internal("a map part of another kind".into())),
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             Ok(JobOutput::ParametricMap(map::merge(j, cs)?))

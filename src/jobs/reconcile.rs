@@ -25,6 +25,6 @@ pub fn run(job: &ReconcileJob, progress: &dyn Progress, cancel: &dyn Cancel) -> 
         ReconcileError::Recording { index, source, .. } => {
             JobError::Invalid { field: format!("records[{index}].recording"), reason: source.to_string() }
         }
-        other => JobError::Failed(other.to_string()),
+        other => JobError::Reconcile(other),
     })
 }

@@ -37,11 +37,63 @@ pub enum ModeSource {
 
 #[derive(Debug, Clone)]
 pub struct StabilityJob {
-    pub source: ModeSource,
-    pub force_angle_deg: f64,
-    pub specific_cutting_force_n_m2: f64,
-    pub spindle_speed_rpm: SpeedRange,
-    pub max_points_per_lobe: usize,
+    source: ModeSource,
+    force_angle_deg: f64,
+    specific_cutting_force_n_m2: f64,
+    spindle_speed_rpm: SpeedRange,
+    max_points_per_lobe: usize,
+}
+
+impl StabilityJob {
+    /// Check the cutting data, the speed range, the explicit modes or the bar source's angle and damping, once
+    /// (the bar's modes themselves are checked when solved); errors name the job document's fields.
+    pub fn new(
+        source: ModeSource,
+        force_angle_deg: f64,
+        specific_cutting_force_n_m2: f64,
+        spindle_speed_rpm: SpeedRange,
+        max_points_per_lobe: usize,
+    ) -> Result<Self, JobError> {
+        let probe = match &source {
+            ModeSource::Explicit(m) => m.clone(),
+            ModeSource::Bar { modes, modal_damping, entering_angle_deg, .. } => {
+                if !(entering_angle_deg.is_finite() && *entering_angle_deg > 0.0 && *entering_angle_deg <= 180.0) {
+                    return Err(JobError::Invalid {
+                        field: "insert.entering_angle_deg".into(),
+                        reason: format!("must be in (0, 180], got {entering_angle_deg}"),
+                    });
+                }
+                if modal_damping.is_empty() || (modal_damping.len() != 1 && modal_damping.len() != *modes) {
+                    return Err(JobError::Invalid {
+                        field: "modal_damping".into(),
+                        reason: format!("give 1 or {modes} damping ratios, got {}", modal_damping.len()),
+                    });
+                }
+                // a placeholder mode lets the kernel check K_f, the angle and the range without solving the bar
+                vec![Mode { natural_frequency_hz: 1000.0, stiffness_n_m: 1e6, damping_ratio: 0.01, direction_deg: 0.0 }]
+            }
+        };
+        let job = StabilityJob {
+            source,
+            force_angle_deg,
+            specific_cutting_force_n_m2,
+            spindle_speed_rpm,
+            max_points_per_lobe,
+        };
+        match crate::physics::stability::limit_depth_at(&problem(&job, probe), spindle_speed_rpm.from_rpm) {
+            // no limit exactly at the range end is not an input error
+            Ok(_) | Err(StabilityError::NoLimitAtSpeed { .. }) => Ok(job),
+            Err(other) => Err(job_error(other)),
+        }
+    }
+
+    pub fn source(&self) -> &ModeSource {
+        &self.source
+    }
+
+    pub fn max_points_per_lobe(&self) -> usize {
+        self.max_points_per_lobe
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -89,7 +141,7 @@ pub fn job_error(e: StabilityError) -> JobError {
             let f = f.replace("query.", "cutting.");
             JobError::Invalid { field: f, reason: e.to_string() }
         }
-        None => JobError::Failed(e.to_string()),
+        None => JobError::Stability(e),
     }
 }
 
@@ -98,18 +150,6 @@ pub fn modes(job: &StabilityJob, progress: &dyn Progress, cancel: &dyn Cancel) -
     match &job.source {
         ModeSource::Explicit(m) => Ok((m.clone(), None)),
         ModeSource::Bar { bar, modes, modal_damping, entering_angle_deg, damper_sweep, mode1_damping_override } => {
-            if !(entering_angle_deg.is_finite() && *entering_angle_deg > 0.0 && *entering_angle_deg <= 180.0) {
-                return Err(JobError::Invalid {
-                    field: "insert.entering_angle_deg".into(),
-                    reason: format!("must be in (0, 180], got {entering_angle_deg}"),
-                });
-            }
-            if modal_damping.is_empty() || (modal_damping.len() != 1 && modal_damping.len() != *modes) {
-                return Err(JobError::Invalid {
-                    field: "modal_damping".into(),
-                    reason: format!("give 1 or {modes} damping ratios, got {}", modal_damping.len()),
-                });
-            }
             let sol = ModalSolution::solve(&bar.beam_model()?, *modes)?;
             let zeta_eq = match (mode1_damping_override, damper_sweep) {
                 (Some(z), _) => Some(ZetaEq { value: *z, std: None }),

@@ -8,6 +8,7 @@ pub mod contact;
 pub mod impact;
 pub mod progress;
 pub mod reconcile;
+pub mod response;
 pub mod signal;
 pub mod stability;
 

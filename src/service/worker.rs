@@ -26,7 +26,7 @@ use super::store::{Beat, Claim, Completion, Outcome, Store, StoredBlob, UnitKey,
 use super::uploaded::{UploadFiles, prefetch};
 use crate::documents::api::{JobErrorCode, JobErrorDoc};
 use crate::documents::problem::FieldErrorDoc;
-use crate::documents::{JobDocument, JobResultDoc, PartResultDoc, job_error_pointer, to_spec};
+use crate::documents::{JobDocument, JobResultDoc, PartResultDoc, job_error_pointer, job_failure_details, to_spec};
 use crate::jobs::{self, JobError, JobSpec, PartOutput};
 use crate::physics::progress::CancelFlag;
 use crate::physics::{Cancel, Progress};
@@ -309,7 +309,7 @@ enum Failure {
 }
 
 fn error_doc(code: JobErrorCode, message: String, errors: Vec<FieldErrorDoc>) -> JobErrorDoc {
-    JobErrorDoc { code, message, errors }
+    JobErrorDoc { code, message, errors, details: None }
 }
 
 fn job_failure(e: JobError) -> Failure {
@@ -322,7 +322,15 @@ fn job_failure(e: JobError) -> Failure {
             format!("{}: {}", p.pointer, p.reason),
             vec![FieldErrorDoc::at_pointer(p.pointer, p.reason)],
         )),
-        None => Failure::Error(error_doc(JobErrorCode::ComputationFailed, e.to_string(), vec![])),
+        None => {
+            let code = if matches!(e, JobError::Internal(_)) {
+                JobErrorCode::Internal
+            } else {
+                JobErrorCode::ComputationFailed
+            };
+            let details = job_failure_details(&e);
+            Failure::Error(JobErrorDoc { code, message: e.to_string(), errors: vec![], details })
+        }
     }
 }
 

@@ -56,6 +56,27 @@ fn bad_inputs(finished_id: &str, queued_id: &str) -> Vec<Bad> {
         Bad { content_type: Some("text/plain"), ..b("wrong content type", job_with(|_| {}), 415, None) },
         Bad { content_type: None, ..b("no content type", job_with(|_| {}), 415, None) },
         b("unknown kind", job_with(|d| d["kind"] = json!("stress")), 422, Some("/kind")),
+        b(
+            "max_output_points = 1 (a bound, not a clamp)",
+            {
+                let mut d = example("frf_sweep_table7_standard");
+                d["simulation"]["max_output_points"] = json!(1);
+                d.to_string()
+            },
+            422,
+            Some("/simulation/max_output_points"),
+        ),
+        b(
+            "a typo in a merge patch",
+            {
+                let path = format!("{}/examples/reconcile/thesis_table4.json", env!("CARGO_MANIFEST_DIR"));
+                let mut d: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+                d["records"][0]["overrides"]["bar"] = json!({"overhang": 0.05});
+                d.to_string()
+            },
+            422,
+            Some("/records/0/overrides/bar/overhang"),
+        ),
         b("missing kind", job_with(|d| drop(d.as_object_mut().unwrap().remove("kind"))), 422, Some("/kind")),
         b("unknown field", job_with(|d| d["bar"]["colour"] = json!("red")), 422, Some("/bar/colour")),
         b("wrong type", job_with(|d| d["modes"] = json!("two")), 422, Some("/modes")),

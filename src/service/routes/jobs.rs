@@ -41,6 +41,7 @@ pub fn status_doc(row: &JobRow) -> Result<JobStatusDoc, ApiError> {
             code: JobErrorCode::Internal,
             message: text.clone(),
             errors: vec![],
+            details: None,
         })
     });
     Ok(JobStatusDoc {

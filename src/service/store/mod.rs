@@ -46,7 +46,7 @@ use std::time::Duration;
 
 use uuid::Uuid;
 
-use crate::documents::api::{JobErrorCode, JobErrorDoc, JobStatusKind};
+use crate::documents::api::{FailureDetailsDoc, JobErrorCode, JobErrorDoc, JobStatusKind};
 
 /// Errors of the store.
 #[derive(Debug, thiserror::Error)]
@@ -440,6 +440,7 @@ pub(crate) fn abandoned_error(max_attempts: u32) -> String {
             "the job lost its worker {max_attempts} times (crash, kill or lost lease); it is not retried again"
         ),
         errors: Vec::new(),
+        details: Some(FailureDetailsDoc::WorkerLost { attempts: max_attempts }),
     };
     serde_json::to_string(&doc).unwrap_or_default()
 }
