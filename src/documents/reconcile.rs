@@ -526,16 +526,16 @@ impl ReconcileJobDoc {
                 })
                 .collect::<Result<Vec<_>, _>>()?,
         };
-        let problem = ReconcileProblem {
-            baseline: Baseline { modes: b.modes, modal_damping: b.modal_damping.clone() },
+        let problem = ReconcileProblem::new(
+            Baseline { modes: b.modes, modal_damping: b.modal_damping.clone() },
             records,
             uncertain,
             validation,
             candidates,
             options,
             damping,
-        };
-        problem.validate().map_err(|e| match e {
+        )
+        .map_err(|e| match e {
             crate::physics::reconcile::ReconcileError::Invalid { field, reason } => {
                 // uncertain[i] of the domain may come from one expanded document entry
                 let field = remap_uncertain(&field, &origin);

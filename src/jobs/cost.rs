@@ -88,7 +88,7 @@ fn reconcile(job: &super::reconcile::ReconcileJob) -> JobCost {
     use crate::physics::reconcile::RecordSource;
     let p = &job.problem;
     let samples: usize = p
-        .records
+        .records()
         .iter()
         .map(|r| match &r.source {
             RecordSource::Derived(_) => 0,
@@ -99,12 +99,12 @@ fn reconcile(job: &super::reconcile::ReconcileJob) -> JobCost {
         })
         .sum();
     let analysis = 1e-4 * samples as f64;
-    let pool = p.options.pair_pool.min(p.candidates.len()) as f64;
-    let pairs = if p.options.try_pairs { pool * (pool - 1.0) / 2.0 } else { 0.0 };
-    let models = 1.0 + p.candidates.len() as f64 + pairs;
-    let evaluations = (p.options.max_lm_patience * (p.uncertain.len() + 3)) as f64;
-    let per_solve = 0.5 * (p.baseline.modes as f64 + 2.0);
-    let fits = models * evaluations * p.records.len() as f64 * per_solve;
+    let pool = p.options().pair_pool.min(p.candidates().len()) as f64;
+    let pairs = if p.options().try_pairs { pool * (pool - 1.0) / 2.0 } else { 0.0 };
+    let models = 1.0 + p.candidates().len() as f64 + pairs;
+    let evaluations = (p.options().max_lm_patience * (p.uncertain().len() + 3)) as f64;
+    let per_solve = 0.5 * (p.baseline().modes as f64 + 2.0);
+    let fits = models * evaluations * p.records().len() as f64 * per_solve;
     let driver = if analysis > fits { "records" } else { "candidates" };
     JobCost { work_units: 1.0 + analysis + fits, parts: 1, driver }
 }

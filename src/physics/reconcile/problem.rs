@@ -259,13 +259,13 @@ impl Default for ReconcileOptions {
 /// A complete reconciliation request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReconcileProblem {
-    pub baseline: Baseline,
-    pub records: Vec<RecordInput>,
-    pub uncertain: Vec<UncertainParameter>,
-    pub validation: Validation,
-    pub candidates: Vec<Candidate>,
-    pub options: ReconcileOptions,
-    pub damping: DampingModel,
+    pub(super) baseline: Baseline,
+    pub(super) records: Vec<RecordInput>,
+    pub(super) uncertain: Vec<UncertainParameter>,
+    pub(super) validation: Validation,
+    pub(super) candidates: Vec<Candidate>,
+    pub(super) options: ReconcileOptions,
+    pub(super) damping: DampingModel,
 }
 
 fn invalid(field: impl Into<String>, reason: impl Into<String>) -> ReconcileError {
@@ -277,8 +277,43 @@ fn finite_positive(field: &str, v: f64) -> Result<(), ReconcileError> {
 }
 
 impl ReconcileProblem {
-    /// Check every field; errors name the document path.
-    pub fn validate(&self) -> Result<(), ReconcileError> {
+    /// The problem, checked once (every field; errors name the document path): a built problem is valid, and
+    /// [`super::reconcile`] trusts it. Its fields are visible to the reconcile modules only.
+    pub fn new(
+        baseline: Baseline,
+        records: Vec<RecordInput>,
+        uncertain: Vec<UncertainParameter>,
+        validation: Validation,
+        candidates: Vec<Candidate>,
+        options: ReconcileOptions,
+        damping: DampingModel,
+    ) -> Result<Self, ReconcileError> {
+        let p = ReconcileProblem { baseline, records, uncertain, validation, candidates, options, damping };
+        p.validate()?;
+        Ok(p)
+    }
+
+    pub fn baseline(&self) -> &Baseline {
+        &self.baseline
+    }
+
+    pub fn records(&self) -> &[RecordInput] {
+        &self.records
+    }
+
+    pub fn uncertain(&self) -> &[UncertainParameter] {
+        &self.uncertain
+    }
+
+    pub fn candidates(&self) -> &[Candidate] {
+        &self.candidates
+    }
+
+    pub fn options(&self) -> &ReconcileOptions {
+        &self.options
+    }
+
+    fn validate(&self) -> Result<(), ReconcileError> {
         let b = &self.baseline;
         if b.modes == 0 || b.modes > 10 {
             return Err(invalid("baseline.modes", format!("must be between 1 and 10, got {}", b.modes)));

@@ -382,7 +382,6 @@ pub fn reconcile(
     progress: &dyn Progress,
     cancel: &dyn Cancel,
 ) -> Result<ReconcileReport, ReconcileError> {
-    problem.validate()?;
     let (usable, mut measured, skipped, fallback_note) = measure_all(problem)?;
     let problem = &usable;
     let configurations: Vec<&str> = problem.records.iter().map(|r| r.configuration.as_str()).collect();
