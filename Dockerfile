@@ -7,12 +7,13 @@
 
 FROM rust:1.95-bookworm AS builder
 WORKDIR /src
-# dependencies first, so that source edits do not rebuild them
+# dependencies first, so that source edits do not rebuild them: stub every target the manifest names (the bin,
+# the lib, each [[bench]] and [[test]]: cargo refuses a manifest whose targets are missing), build, and let a failure
+# fail the image (deploy/check.sh runs this same step on a copy of the tree in CI)
 COPY Cargo.toml Cargo.lock ./
 COPY .cargo .cargo
-RUN mkdir -p src benches && echo 'fn main() {}' > src/main.rs && touch src/lib.rs \
-    && for b in modal stability impact; do echo 'fn main() {}' > benches/$b.rs; done \
-    && cargo build --release --locked --bin boresim || true
+COPY deploy/stub-targets.sh deploy/stub-targets.sh
+RUN sh deploy/stub-targets.sh && cargo build --release --locked --bin boresim
 COPY . .
 RUN touch src/main.rs src/lib.rs && cargo build --release --locked --bin boresim \
     && strip target/release/boresim

@@ -62,8 +62,11 @@ services:
       disable: true                       # a worker serves no HTTP; a dead one's leases expire and return its work
     deploy:
       replicas: 3
+      resources:
+        limits: {cpus: "2"}               # three workers on one host share it; each computes on two threads
     environment:
       BORESIM_DATABASE_URL: postgres://boresim:boresim@postgres:5432/boresim
+      BORESIM_WORKER_THREADS: "2"         # not one thread per host core in each of the three replicas
       BORESIM_LEASE_SECS: "30"
       BORESIM_SHUTDOWN_GRACE_SECS: "30"
     depends_on:

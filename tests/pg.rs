@@ -104,10 +104,11 @@ fn main() -> ExitCode {
     }
 }
 
-fn worker(url: &str) -> Child {
+/// A worker process; each serves its `/metrics` on `metrics_port`.
+fn worker(url: &str, metrics_port: u16) -> Child {
     Command::new(env!("CARGO_BIN_EXE_boresim"))
         .args(["worker", "--worker-threads", "1", "--lease-secs", "2", "--heartbeat-ms", "200", "--poll-ms", "100"])
-        .args(["--database", url])
+        .args(["--database", url, "--metrics-addr", &format!("127.0.0.1:{metrics_port}")])
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
@@ -123,7 +124,9 @@ async fn three_worker_processes_share_a_sweep_and_survive_a_sigkill() {
     let mut doc = long_sweep();
     doc["frequency_ratio"]["count"] = json!(6); // 18 parts
     let (_, id) = s.submit(&doc).await;
-    let mut workers: Vec<Child> = (0..3).map(|_| worker(&url)).collect();
+    let ports: Vec<u16> =
+        (0..3).map(|_| std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()).collect();
+    let mut workers: Vec<Child> = ports.iter().map(|p| worker(&url, *p)).collect();
     let pool = sqlx::PgPool::connect(&url).await.unwrap();
     let victim = workers[0].id();
     // kill worker 0 while it holds a part, after some parts are done (midway), once parts have been seen
@@ -161,6 +164,25 @@ async fn three_worker_processes_share_a_sweep_and_survive_a_sigkill() {
     assert_eq!(job["status"], "succeeded", "{job}");
     let result: Value = s.get_json(&format!("/v1/jobs/{id}/result")).await;
     assert!(result == local_result(&doc), "the merged sweep differs from a single-process run");
+    // the surviving workers expose what they computed: part durations of this sweep on their own /metrics
+    let mut parts_seen = 0.0;
+    for port in &ports[1..] {
+        let m = s.client.get(format!("http://127.0.0.1:{port}/metrics")).send().await.unwrap();
+        assert_eq!(m.status(), 200);
+        let text = m.text().await.unwrap();
+        parts_seen += text
+            .lines()
+            .filter(|l| {
+                l.starts_with("boresim_job_duration_seconds_count{")
+                    && l.contains("kind=\"frf_sweep\"")
+                    && l.contains("unit=\"part\"")
+            })
+            .filter_map(|l| l.rsplit(' ').next()?.parse::<f64>().ok())
+            .sum::<f64>();
+        let h = s.client.get(format!("http://127.0.0.1:{port}/healthz")).send().await.unwrap();
+        assert_eq!(h.status(), 200);
+    }
+    assert!(parts_seen >= 1.0, "the surviving workers' /metrics show no sweep part");
     for w in workers.iter_mut().skip(1) {
         w.kill().unwrap();
         w.wait().unwrap();

@@ -1,6 +1,7 @@
 # boresim scaled out on PostgreSQL: API servers and worker processes share one queue (claims with
 # FOR UPDATE SKIP LOCKED; a dead worker's leases expire and its jobs and parts return to the queue).
 # PostgreSQL itself is not part of this file (use a managed instance or an operator); put its URL in the Secret.
+#   kubectl create secret generic boresim-api-keys --from-literal=write=KEY1,KEY2 --from-literal=read=KEY3  # optional
 #   kubectl apply -f deploy/k8s/postgres.yaml
 apiVersion: v1
 kind: Secret
@@ -25,7 +26,11 @@ spec:
       labels: {app.kubernetes.io/name: boresim-pg, app.kubernetes.io/component: api}
     spec:
       terminationGracePeriodSeconds: 45
-      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001}
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        seccompProfile: {type: RuntimeDefault}
       containers:
         - name: boresim
           image: boresim:latest
@@ -41,12 +46,21 @@ spec:
             - {name: BORESIM_SYNC_THREADS, value: "2"}
             - {name: BORESIM_SHUTDOWN_GRACE_SECS, value: "30"}
             - {name: BORESIM_LOG_FORMAT, value: json}
+            - name: BORESIM_API_KEYS          # write keys (comma-separated); absent Secret = open API
+              valueFrom:
+                secretKeyRef: {name: boresim-api-keys, key: write, optional: true}
+            - name: BORESIM_READ_KEYS         # read keys: with them set, GETs under /v1/ need a key too
+              valueFrom:
+                secretKeyRef: {name: boresim-api-keys, key: read, optional: true}
+          startupProbe:                       # migrations and the start-up re-queue may take a while
+            httpGet: {path: /healthz, port: http}
+            periodSeconds: 2
+            failureThreshold: 60
           readinessProbe:
             httpGet: {path: /readyz, port: http}
             periodSeconds: 5
           livenessProbe:
             httpGet: {path: /healthz, port: http}
-            initialDelaySeconds: 10
             periodSeconds: 10
           resources:
             requests: {cpu: "1", memory: 512Mi}
@@ -55,6 +69,11 @@ spec:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
             capabilities: {drop: ["ALL"]}
+          volumeMounts:
+            - {name: tmp, mountPath: /tmp}   # the root filesystem is read-only
+      volumes:
+        - name: tmp
+          emptyDir: {sizeLimit: 1Gi}
 ---
 apiVersion: apps/v1
 kind: Deployment
@@ -70,7 +89,11 @@ spec:
       labels: {app.kubernetes.io/name: boresim-pg, app.kubernetes.io/component: worker}
     spec:
       terminationGracePeriodSeconds: 45   # SIGTERM: finish or release the leases within the grace period
-      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001}
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        seccompProfile: {type: RuntimeDefault}
       containers:
         - name: worker
           image: boresim:latest
@@ -92,6 +115,11 @@ spec:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
             capabilities: {drop: ["ALL"]}
+          volumeMounts:
+            - {name: tmp, mountPath: /tmp}   # the root filesystem is read-only
+      volumes:
+        - name: tmp
+          emptyDir: {sizeLimit: 1Gi}
 ---
 apiVersion: v1
 kind: Service

@@ -1,4 +1,5 @@
 # boresim with the embedded SQLite store: one replica (SQLite has one writer; the file lives on a PersistentVolume).
+#   kubectl create secret generic boresim-api-keys --from-literal=write=KEY1,KEY2 --from-literal=read=KEY3  # optional
 #   kubectl apply -f deploy/k8s/sqlite.yaml
 apiVersion: v1
 kind: PersistentVolumeClaim
@@ -32,6 +33,7 @@ spec:
         runAsUser: 10001
         runAsGroup: 10001
         fsGroup: 10001
+        seccompProfile: {type: RuntimeDefault}
       containers:
         - name: boresim
           image: boresim:latest
@@ -45,13 +47,22 @@ spec:
             - {name: BORESIM_SYNC_THREADS, value: "2"}
             - {name: BORESIM_SHUTDOWN_GRACE_SECS, value: "30"}
             - {name: BORESIM_LOG_FORMAT, value: json}
+            - name: BORESIM_API_KEYS          # write keys (comma-separated); absent Secret = open API
+              valueFrom:
+                secretKeyRef: {name: boresim-api-keys, key: write, optional: true}
+            - name: BORESIM_READ_KEYS         # read keys: with them set, GETs under /v1/ need a key too
+              valueFrom:
+                secretKeyRef: {name: boresim-api-keys, key: read, optional: true}
+          startupProbe:                       # migrations and the start-up re-queue may take a while
+            httpGet: {path: /healthz, port: http}
+            periodSeconds: 2
+            failureThreshold: 60
           readinessProbe:
             httpGet: {path: /readyz, port: http}
             periodSeconds: 5
             failureThreshold: 3
           livenessProbe:
             httpGet: {path: /healthz, port: http}
-            initialDelaySeconds: 10
             periodSeconds: 10
             failureThreshold: 3
           resources:
@@ -63,10 +74,13 @@ spec:
             capabilities: {drop: ["ALL"]}
           volumeMounts:
             - {name: data, mountPath: /data}
+            - {name: tmp, mountPath: /tmp}   # the root filesystem is read-only; SQLite and uploads spill to /tmp
       volumes:
         - name: data
           persistentVolumeClaim:
             claimName: boresim-data
+        - name: tmp
+          emptyDir: {sizeLimit: 1Gi}
 ---
 apiVersion: v1
 kind: Service

@@ -156,6 +156,10 @@ pub struct WorkerCmdArgs {
     pub store: StoreArgs,
     #[command(flatten)]
     pub worker: WorkerArgs,
+    /// Serve `/metrics` (Prometheus: this process's job durations by kind, unit and outcome) and `/healthz` on this
+    /// address; off when absent (a worker otherwise serves no HTTP).
+    #[arg(long, env = "BORESIM_METRICS_ADDR")]
+    pub metrics_addr: Option<SocketAddr>,
     #[arg(long, env = "BORESIM_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
 }

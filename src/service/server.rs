@@ -230,11 +230,49 @@ pub async fn run_worker(args: WorkerCmdArgs, signal: impl Future<Output = ()>) -
     if args.worker.worker_threads == 0 {
         return Err(ServiceError::Config("--worker-threads must be at least 1 for a worker process".into()));
     }
+    let metrics = match args.metrics_addr {
+        Some(addr) => Some(worker_metrics(addr).await?),
+        None => None,
+    };
     let worker = Worker::start(store, worker_options(&args.worker))?;
     signal.await;
     tracing::info!("shutting down the worker");
     worker.shutdown(args.worker.grace()).await;
+    if let Some(m) = metrics {
+        m.abort();
+    }
     Ok(())
+}
+
+/// A worker's own small HTTP listener: `/metrics` (the process-global recorder, where the worker records its job
+/// durations) and `/healthz`. The bound address is logged (useful with port 0).
+async fn worker_metrics(addr: SocketAddr) -> Result<tokio::task::JoinHandle<()>, ServiceError> {
+    use axum::http::{HeaderValue, header};
+    use axum::response::IntoResponse;
+    let handle = crate::service::metrics::handle();
+    let app = axum::Router::new()
+        .route(
+            "/metrics",
+            axum::routing::get(move || {
+                let handle = handle.clone();
+                async move {
+                    let mut resp = handle.render().into_response();
+                    resp.headers_mut()
+                        .insert(header::CONTENT_TYPE, HeaderValue::from_static("text/plain; version=0.0.4"));
+                    resp
+                }
+            }),
+        )
+        .route("/healthz", axum::routing::get(crate::service::routes::ops::healthz));
+    let listener = tokio::net::TcpListener::bind(addr).await.map_err(|source| ServiceError::Bind { addr, source })?;
+    let local = listener.local_addr().map_err(|source| ServiceError::Bind { addr, source })?;
+    tracing::info!(addr = %local, "worker metrics on http://{local}/metrics");
+    eprintln!("boresim worker: metrics on http://{local}/metrics");
+    Ok(tokio::spawn(async move {
+        if let Err(e) = axum::serve(listener, app).await {
+            tracing::warn!(error = %e, "the worker's metrics listener stopped");
+        }
+    }))
 }
 
 /// Resolves on SIGTERM or SIGINT (Ctrl-C).
