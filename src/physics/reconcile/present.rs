@@ -2,12 +2,13 @@
 //! mode, the residual map, record summaries, and the data behind the SVG plots ([`super::plots`]).
 
 use super::ReconcileError;
+use super::candidates::Candidate;
 use super::context::Fitted;
 use super::features::{FeatureKind, FeatureSet, RecordFeatures};
 use super::forward::{Evaluator, PredictedModes};
 use super::plots::{self, DampingPoint, FrequencyPoint, FrfOverlay};
 use super::problem::ReconcileProblem;
-use super::report::{ModeComparison, Plot, ReconcileReport, RecordSummary, ResidualCell};
+use super::report::{ModeComparison, Plot, RecordSummary, ResidualCell};
 
 fn prediction_of(eval: &Evaluator, f: &Fitted) -> Result<Vec<PredictedModes>, ReconcileError> {
     eval.predict(&f.fit.theta)?
@@ -16,15 +17,26 @@ fn prediction_of(eval: &Evaluator, f: &Fitted) -> Result<Vec<PredictedModes>, Re
         .collect()
 }
 
-/// Fill records, comparisons, residual map and plots of `report`.
-pub fn fill(
-    report: &mut ReconcileReport,
+/// What a report shows beside its verdict: per-record summaries, measured against modelled modes, the residual map
+/// and the plots.
+pub struct Presentation {
+    pub records: Vec<RecordSummary>,
+    pub comparisons: Vec<ModeComparison>,
+    pub residual_map: Vec<ResidualCell>,
+    pub plots: Vec<Plot>,
+}
+
+/// The presentation of a baseline and the model after the `chosen` explanation (the baseline again when none).
+pub fn present(
+    chosen: &[Candidate],
     problem: &ReconcileProblem,
     set: &FeatureSet,
     measured: &[RecordFeatures],
     (base, base_eval): (&Fitted, &Evaluator),
     (after, after_eval): (&Fitted, &Evaluator),
-) -> Result<(), ReconcileError> {
+) -> Result<Presentation, ReconcileError> {
+    let mut out =
+        Presentation { records: Vec::new(), comparisons: Vec::new(), residual_map: Vec::new(), plots: Vec::new() };
     let pb = prediction_of(base_eval, base)?;
     let pa = prediction_of(after_eval, after)?;
     let (mb, ma) = (&base.fit.matching, &after.fit.matching);
@@ -32,7 +44,7 @@ pub fn fill(
     let values_b = base_eval.model_values(&base.fit.theta, mb, &all)?;
     let values_a = after_eval.model_values(&after.fit.theta, ma, &all)?;
     for (r, rec) in problem.records.iter().enumerate() {
-        report.records.push(RecordSummary {
+        out.records.push(RecordSummary {
             name: rec.name.clone(),
             overhang_m: rec.bar.bar.overhang_m,
             modes_measured: measured[r].modes.len(),
@@ -50,7 +62,7 @@ pub fn fill(
                 .iter()
                 .find(|f| f.record == r && f.mode == i && f.kind == FeatureKind::Frequency)
                 .map_or(m.frequency_std_hz, |f| f.sigma);
-            report.comparisons.push(ModeComparison {
+            out.comparisons.push(ModeComparison {
                 record: rec.name.clone(),
                 mode: i + 1,
                 measured_hz: m.frequency_hz,
@@ -79,7 +91,7 @@ pub fn fill(
             FeatureKind::ModalConstant => ("modal_constant", None, f.measured.exp()),
             FeatureKind::ModalPhase => ("modal_phase_rad", None, f.measured),
         };
-        report.residual_map.push(ResidualCell {
+        out.residual_map.push(ResidualCell {
             record: problem.records[f.record].name.clone(),
             mode: f.mode + 1,
             model_mode: jb + 1,
@@ -94,14 +106,16 @@ pub fn fill(
             residual_after: after.residuals[fi],
         });
     }
-    report.plots = make_plots(report, problem, measured, (&pb, base_eval, base), (&pa, after_eval, after))?;
-    Ok(())
+    out.plots =
+        make_plots(chosen, &out.comparisons, problem, measured, (&pb, base_eval, base), (&pa, after_eval, after))?;
+    Ok(out)
 }
 
 type Side<'a> = (&'a [PredictedModes], &'a Evaluator<'a>, &'a Fitted);
 
 fn make_plots(
-    report: &ReconcileReport,
+    chosen: &[Candidate],
+    comparisons: &[ModeComparison],
     problem: &ReconcileProblem,
     measured: &[RecordFeatures],
     (pb, eb, fb): Side,
@@ -114,13 +128,13 @@ fn make_plots(
     } else {
         ((0..problem.records.len()).map(|i| (i + 1) as f64).collect(), "record")
     };
-    let after_label = if report.chosen.is_empty() {
+    let after_label = if chosen.is_empty() {
         "after (no physics accepted)".to_string()
     } else {
-        format!("after: {}", report.chosen.iter().map(|c| c.name()).collect::<Vec<_>>().join(" + "))
+        format!("after: {}", chosen.iter().map(|c| c.name()).collect::<Vec<_>>().join(" + "))
     };
     let mut points = Vec::new();
-    for c in &report.comparisons {
+    for c in comparisons {
         let r = problem.records.iter().position(|x| x.name == c.record).unwrap_or(0);
         points.push(FrequencyPoint {
             x: x[r],

@@ -376,12 +376,117 @@ fn fit_pairs(
         .collect()
 }
 
-/// Run a reconciliation.
+/// A fitted model, its candidates and its score.
+type Scored = (Vec<Candidate>, Fitted, ModelScore);
+
+/// The validation split in words (`fallback_note` first), and its folds.
+fn validation_text(problem: &ReconcileProblem, set: &FeatureSet, fallback_note: &str) -> (Vec<Vec<usize>>, String) {
+    let (groups, mut text) = validation_groups(problem, set);
+    text.insert_str(0, fallback_note);
+    if !groups.is_empty() {
+        text.push_str(if problem.options.validation_refit {
+            " (each fold refitted by Levenberg–Marquardt)"
+        } else {
+            " (each fold: one Gauss–Newton step of the training features from the all-data fit, held-out features \
+             evaluated there); held-out features that depend on a parameter only the held-out data inform (e.g. the \
+             damping of a mode only that record shows) are not scored"
+        });
+    }
+    (groups, text)
+}
+
+/// Every candidate fitted alone and scored against the baseline (in the order of `applicable`), and the fits that
+/// failed.
+fn scored_singles(
+    ctx: &Context,
+    base: &Fitted,
+    base_score: &ModelScore,
+    applicable: &[(Candidate, Vec<Vec<ParamDef>>)],
+    cctx: &CandidateContext,
+    progress: &dyn Progress,
+) -> Result<(Vec<Scored>, Vec<FailedFit>), ReconcileError> {
+    let (mut fitted, mut failed) = (Vec::new(), Vec::new());
+    for (c, r) in fit_singles(ctx, base, applicable, progress) {
+        match r {
+            Ok(f) => {
+                let s = score(c.name().into(), vec![c], &f, Some(base_score), Some(base_score), ctx.problem, cctx);
+                fitted.push((vec![c], f, s));
+            }
+            Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
+            Err(e) => failed.push(FailedFit { label: c.name().into(), reason: e.to_string() }),
+        }
+    }
+    Ok((fitted, failed))
+}
+
+/// Pairs of the best single candidates, when pairs are allowed and no single one is consistent with the noise;
+/// scored against the best accepted single (else the baseline). Failed fits are added to `failed`.
+fn scored_pairs(
+    ctx: &Context,
+    singles: &[Scored],
+    best_single: Option<&Scored>,
+    base_score: &ModelScore,
+    cctx: &CandidateContext,
+    failed: &mut Vec<FailedFit>,
+) -> Result<Vec<Scored>, ReconcileError> {
+    let problem = ctx.problem;
+    let need_pairs = best_single.is_none_or(|(_, _, s)| !s.consistent_with_noise);
+    if !(problem.options.try_pairs && need_pairs) {
+        return Ok(Vec::new());
+    }
+    let rule = problem.options.acceptance;
+    let mut pool: Vec<(Candidate, Fitted, ModelScore)> = singles
+        .iter()
+        .filter(|(_, _, s)| s.delta_bic > rule.min_delta_bic && s.implausible.is_empty())
+        .map(|(cs, f, s)| (cs[0], f.clone(), s.clone()))
+        .collect();
+    pool.sort_by(|a, b| a.2.bic.total_cmp(&b.2.bic));
+    pool.truncate(problem.options.pair_pool);
+    let pool: Vec<&(Candidate, Fitted, ModelScore)> = pool.iter().collect();
+    let reference = best_single.map_or(base_score.clone(), |b| b.2.clone());
+    let mut pairs = Vec::new();
+    for (cs, r) in fit_pairs(ctx, &pool) {
+        match r {
+            Ok(f) => {
+                let s = score(label_of(&cs), cs.clone(), &f, Some(&reference), Some(base_score), problem, cctx);
+                pairs.push((cs, f, s));
+            }
+            Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
+            Err(e) => failed.push(FailedFit { label: label_of(&cs), reason: e.to_string() }),
+        }
+    }
+    Ok(pairs)
+}
+
+/// Lines that stay put across configurations, and how the records of each configuration agree, in words.
+fn all_configuration_notes(
+    persistent: &[(f64, Vec<String>)],
+    problem: &ReconcileProblem,
+    measured: &[RecordFeatures],
+) -> Vec<String> {
+    persistent
+        .iter()
+        .map(|(f, cs)| {
+            format!(
+                "a line at {f:.1} Hz appears at the same frequency (±{:.1} %) in {} configurations ({}) while the \
+                 bar's modes move between them: a line of the fixture, sensor or housing, not a mode of the bar; \
+                 a model that does not produce it leaves it unexplained at a fixed cost",
+                100.0 * super::features::PERSISTENT_TOLERANCE,
+                cs.len(),
+                cs.join(", ")
+            )
+        })
+        .chain(configuration_notes(problem, measured))
+        .collect()
+}
+
+/// Run a reconciliation: measure, calibrate the baseline, fit the candidates alone and in pairs, select, report.
 pub fn reconcile(
     problem: &ReconcileProblem,
     progress: &dyn Progress,
     cancel: &dyn Cancel,
 ) -> Result<ReconcileReport, ReconcileError> {
+    // measure (unusable records are skipped with their reason)
     let (usable, mut measured, skipped, fallback_note) = measure_all(problem)?;
     let problem = &usable;
     let configurations: Vec<&str> = problem.records.iter().map(|r| r.configuration.as_str()).collect();
@@ -391,82 +496,36 @@ pub fn reconcile(
         return Err(ReconcileError::Cancelled);
     }
     let set = FeatureSet::build(&measured, &problem.options, problem.damping.uses_damping());
-    let (groups, mut validation_text) = validation_groups(problem, &set);
-    validation_text.insert_str(0, &fallback_note);
-    if !groups.is_empty() {
-        validation_text.push_str(if problem.options.validation_refit {
-            " (each fold refitted by Levenberg–Marquardt)"
-        } else {
-            " (each fold: one Gauss–Newton step of the training features from the all-data fit, held-out features \
-             evaluated there); held-out features that depend on a parameter only the held-out data inform (e.g. the \
-             damping of a mode only that record shows) are not scored"
-        });
-    }
+    let (groups, validation) = validation_text(problem, &set, &fallback_note);
     let ctx = Context { problem, measured: &measured, set: &set, groups, cancel };
 
+    // calibrate the baseline
     let base_layout = Layout { baseline: problem.uncertain.clone(), candidates: Vec::new() };
     let base = ctx.fit_model_keep(base_layout, &baseline_starts(problem), false, 3)?;
     let cctx = candidate_context(problem, &measured, &set, &base);
     let base_score = score("baseline".into(), Vec::new(), &base, None, None, problem, &cctx);
     progress.report(0.15);
 
-    let mut not_applicable = Vec::new();
-    let mut applicable = Vec::new();
-    for c in &problem.candidates {
-        match c.forms(&cctx) {
-            Ok(p) => applicable.push((*c, p)),
-            Err(reason) => not_applicable.push(NotApplicable { candidate: *c, reason }),
-        }
-    }
-    let mut failed = Vec::new();
-    let mut fitted_singles: Vec<(Candidate, Fitted, ModelScore)> = Vec::new();
-    for (c, r) in fit_singles(&ctx, &base, &applicable, progress) {
-        match r {
-            Ok(f) => {
-                let s = score(c.name().into(), vec![c], &f, Some(&base_score), Some(&base_score), problem, &cctx);
-                fitted_singles.push((c, f, s));
-            }
-            Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
-            Err(e) => failed.push(FailedFit { label: c.name().into(), reason: e.to_string() }),
-        }
-    }
-
-    let rule = problem.options.acceptance;
-    let best_single = fitted_singles
-        .iter()
-        .filter(|(_, _, s)| s.accepted)
-        .min_by(|a, b| a.2.bic.total_cmp(&b.2.bic))
-        .map(|(c, f, s)| (*c, f.clone(), s.clone()));
-    let mut pairs: Vec<(Vec<Candidate>, Fitted, ModelScore)> = Vec::new();
-    let need_pairs = best_single.as_ref().is_none_or(|(_, _, s)| !s.consistent_with_noise);
-    if problem.options.try_pairs && need_pairs {
-        let mut pool: Vec<&(Candidate, Fitted, ModelScore)> = fitted_singles
-            .iter()
-            .filter(|(_, _, s)| s.delta_bic > rule.min_delta_bic && s.implausible.is_empty())
-            .collect();
-        pool.sort_by(|a, b| a.2.bic.total_cmp(&b.2.bic));
-        pool.truncate(problem.options.pair_pool);
-        let reference = best_single.as_ref().map_or(base_score.clone(), |b| b.2.clone());
-        for (cs, r) in fit_pairs(&ctx, &pool) {
-            match r {
-                Ok(f) => {
-                    let s = score(label_of(&cs), cs.clone(), &f, Some(&reference), Some(&base_score), problem, &cctx);
-                    pairs.push((cs, f, s));
-                }
-                Err(ReconcileError::Cancelled) => return Err(ReconcileError::Cancelled),
-                Err(e) => failed.push(FailedFit { label: label_of(&cs), reason: e.to_string() }),
-            }
-        }
-    }
+    // fit every applicable candidate, then pairs when one is not enough
+    let (applicable, not_applicable): (Vec<_>, Vec<_>) =
+        problem.candidates.iter().map(|c| (*c, c.forms(&cctx))).partition(|(_, r)| r.is_ok());
+    let applicable: Vec<(Candidate, Vec<Vec<ParamDef>>)> =
+        applicable.into_iter().filter_map(|(c, r)| r.ok().map(|p| (c, p))).collect();
+    let not_applicable: Vec<NotApplicable> = not_applicable
+        .into_iter()
+        .filter_map(|(candidate, r)| r.err().map(|reason| NotApplicable { candidate, reason }))
+        .collect();
+    let (singles, mut failed) = scored_singles(&ctx, &base, &base_score, &applicable, &cctx, progress)?;
+    let best_single = singles.iter().filter(|(_, _, s)| s.accepted).min_by(|a, b| a.2.bic.total_cmp(&b.2.bic)).cloned();
+    let pairs = scored_pairs(&ctx, &singles, best_single.as_ref(), &base_score, &cctx, &mut failed)?;
     progress.report(0.9);
+
+    // select: the best accepted pair, else the best accepted single; its alternatives and what would tell them apart
+    let rule = problem.options.acceptance;
     let best_pair = pairs.iter().filter(|(_, _, s)| s.accepted).min_by(|a, b| a.2.bic.total_cmp(&b.2.bic));
-    let chosen: Option<(Vec<Candidate>, &Fitted, &ModelScore)> = match (best_pair, &best_single) {
-        (Some((cs, f, s)), _) => Some((cs.clone(), f, s)),
-        (None, Some((c, f, s))) => Some((vec![*c], f, s)),
-        (None, None) => None,
-    };
-    let all_models: Vec<(&Fitted, &ModelScore)> =
-        fitted_singles.iter().map(|(_, f, s)| (f, s)).chain(pairs.iter().map(|(_, f, s)| (f, s))).collect();
+    let chosen: Option<(&[Candidate], &Fitted, &ModelScore)> =
+        best_pair.or(best_single.as_ref()).map(|(cs, f, s)| (cs.as_slice(), f, s));
+    let all_models: Vec<(&Fitted, &ModelScore)> = singles.iter().chain(&pairs).map(|(_, f, s)| (f, s)).collect();
     let alternatives: Vec<(&Fitted, &ModelScore)> = match &chosen {
         Some((_, _, s)) => select::alternatives(s, &all_models, &rule),
         None => Vec::new(),
@@ -476,28 +535,27 @@ pub fn reconcile(
         Some((_, f, _)) if !alternatives.is_empty() => super::discriminate::best_measurement(&ctx, f, &alternatives)?,
         _ => None,
     };
-
-    let singles_ref: Vec<(Candidate, &Fitted)> = fitted_singles.iter().map(|(c, f, _)| (*c, f)).collect();
+    let singles_ref: Vec<(Candidate, &Fitted)> = singles.iter().map(|(cs, f, _)| (cs[0], f)).collect();
     let direction_checks = super::direction::checks(&ctx, &base, &singles_ref)?;
-
-    let mut ranked: Vec<ModelScore> =
-        fitted_singles.iter().map(|(_, _, s)| s.clone()).chain(pairs.iter().map(|(_, _, s)| s.clone())).collect();
+    let mut ranked: Vec<ModelScore> = singles.iter().chain(&pairs).map(|(_, _, s)| s.clone()).collect();
     ranked.sort_by(|a, b| a.bic.total_cmp(&b.bic).then_with(|| a.label.cmp(&b.label)));
-    let after = chosen.as_ref().map_or(&base, |c| c.1);
-    let after_ctx_eval = ctx.evaluator(after.layout.clone(), vec![true; problem.records.len()]);
+
+    // report: where the baseline fails, what the chosen model leaves, the verdict, the presentation
+    let after = chosen.map_or(&base, |c| c.1);
+    let after_eval = ctx.evaluator(after.layout.clone(), vec![true; problem.records.len()]);
     let base_eval = ctx.evaluator(base.layout.clone(), vec![true; problem.records.len()]);
     let findings = locate::findings(problem, &set, &measured, &base, &base_eval)?;
     let unexplained = match &chosen {
         Some((_, _, s)) if s.consistent_with_noise => {
             vec!["nothing beyond noise: the chosen model's residuals are consistent with the measurement noise".into()]
         }
-        Some(_) => locate::findings(problem, &set, &measured, after, &after_ctx_eval)?,
+        Some(_) => locate::findings(problem, &set, &measured, after, &after_eval)?,
         None if base_score.consistent_with_noise => Vec::new(),
         None => findings.clone(),
     };
     let verdict = select::verdict(
         &base_score,
-        chosen.as_ref().map(|c| (c.0.as_slice(), c.2)),
+        chosen.map(|c| (c.0, c.2)),
         &alternatives,
         discriminating_measurement.as_deref(),
         &ranked,
@@ -511,45 +569,31 @@ pub fn reconcile(
         let list: Vec<String> = skipped.iter().map(|s| format!("'{}' ({})", s.name, s.reason)).collect();
         format!("{verdict} Skipped as unusable: {}.", list.join("; "))
     };
-    let solves = base.solves
-        + fitted_singles.iter().map(|(_, f, _)| f.solves).sum::<usize>()
-        + pairs.iter().map(|(_, f, _)| f.solves).sum::<usize>();
-    let mut report = ReconcileReport {
-        records: Vec::new(),
-        validation: validation_text,
+    let evaluations = base.solves + singles.iter().chain(&pairs).map(|(_, f, _)| f.solves).sum::<usize>();
+    let chosen: Vec<Candidate> = chosen.map(|c| c.0.to_vec()).unwrap_or_default();
+    let shown = present::present(&chosen, problem, &set, &measured, (&base, &base_eval), (after, &after_eval))?;
+    let report = ReconcileReport {
+        records: shown.records,
+        validation,
         rule: select::rule_text(problem),
         findings,
         baseline: base_score,
         ranked,
         not_applicable,
         failed,
-        chosen: chosen.as_ref().map(|c| c.0.clone()).unwrap_or_default(),
+        chosen,
         verdict,
         unexplained,
-        comparisons: Vec::new(),
-        residual_map: Vec::new(),
-        plots: Vec::new(),
+        comparisons: shown.comparisons,
+        residual_map: shown.residual_map,
+        plots: shown.plots,
         direction_checks,
-        evaluations: solves,
+        evaluations,
         skipped,
         ambiguous_with,
         discriminating_measurement,
-        configuration_notes: persistent
-            .iter()
-            .map(|(f, cs)| {
-                format!(
-                    "a line at {f:.1} Hz appears at the same frequency (±{:.1} %) in {} configurations ({}) while the \
-                     bar's modes move between them: a line of the fixture, sensor or housing, not a mode of the bar; \
-                     a model that does not produce it leaves it unexplained at a fixed cost",
-                    100.0 * super::features::PERSISTENT_TOLERANCE,
-                    cs.len(),
-                    cs.join(", ")
-                )
-            })
-            .chain(configuration_notes(problem, &measured))
-            .collect(),
+        configuration_notes: all_configuration_notes(&persistent, problem, &measured),
     };
-    present::fill(&mut report, problem, &set, &measured, (&base, &base_eval), (after, &after_ctx_eval))?;
     progress.report(1.0);
     Ok(report)
 }
