@@ -153,22 +153,12 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Healthcheck { url } => {
-            let url = url.unwrap_or_else(|| healthz_url(std::env::var("BORESIM_ADDR").ok().as_deref()));
+            let url = url.unwrap_or_else(|| {
+                boresim::service::config::healthz_url(std::env::var("BORESIM_ADDR").ok().as_deref())
+            });
             report(healthcheck(&url))
         }
     }
-}
-
-/// The `/healthz` URL of a server listening on `addr` (`host:port`); an unspecified host (0.0.0.0, [::]) is reached
-/// on the loopback address.
-fn healthz_url(addr: Option<&str>) -> String {
-    let addr = addr.map(str::trim).filter(|a| !a.is_empty()).unwrap_or("127.0.0.1:8080");
-    let addr = match addr.rsplit_once(':') {
-        Some(("0.0.0.0", port)) => format!("127.0.0.1:{port}"),
-        Some(("[::]", port)) => format!("[::1]:{port}"),
-        _ => addr.to_string(),
-    };
-    format!("http://{addr}/healthz")
 }
 
 /// A minimal HTTP/1.0 GET over std's TCP (plain http only), so that a distroless or `FROM scratch` image can
@@ -436,19 +426,4 @@ fn analyze(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Result
         obj.insert("kind".into(), serde_json::Value::String("recording_analysis".into()));
     }
     run_text(&serde_json::to_string(&value)?, path, out, quiet)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::healthz_url;
-
-    /// The container health check follows the address the server was told to listen on.
-    #[test]
-    fn the_health_check_follows_boresim_addr() {
-        assert_eq!(healthz_url(None), "http://127.0.0.1:8080/healthz");
-        assert_eq!(healthz_url(Some("0.0.0.0:9000")), "http://127.0.0.1:9000/healthz");
-        assert_eq!(healthz_url(Some("[::]:8081")), "http://[::1]:8081/healthz");
-        assert_eq!(healthz_url(Some("10.0.0.5:80")), "http://10.0.0.5:80/healthz");
-        assert_eq!(healthz_url(Some(" ")), "http://127.0.0.1:8080/healthz");
-    }
 }

@@ -164,6 +164,18 @@ pub struct WorkerCmdArgs {
     pub log_format: LogFormat,
 }
 
+/// The `/healthz` URL of a server listening on `addr` (`host:port`); an unspecified host (0.0.0.0, [::]) is reached
+/// on the loopback address.
+pub fn healthz_url(addr: Option<&str>) -> String {
+    let addr = addr.map(str::trim).filter(|a| !a.is_empty()).unwrap_or("127.0.0.1:8080");
+    let addr = match addr.rsplit_once(':') {
+        Some(("0.0.0.0", port)) => format!("127.0.0.1:{port}"),
+        Some(("[::]", port)) => format!("[::1]:{port}"),
+        _ => addr.to_string(),
+    };
+    format!("http://{addr}/healthz")
+}
+
 /// Install the tracing subscriber (`RUST_LOG` filters; default `info`).
 pub fn init_logging(format: LogFormat) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
@@ -177,6 +189,17 @@ pub fn init_logging(format: LogFormat) {
 
 #[cfg(test)]
 mod tests {
+    /// The container health check (`boresim healthcheck` without `--url`) follows the address the server was told
+    /// to listen on.
+    #[test]
+    fn the_health_check_follows_boresim_addr() {
+        use super::healthz_url;
+        assert_eq!(healthz_url(None), "http://127.0.0.1:8080/healthz");
+        assert_eq!(healthz_url(Some("0.0.0.0:9000")), "http://127.0.0.1:9000/healthz");
+        assert_eq!(healthz_url(Some("[::]:8081")), "http://[::1]:8081/healthz");
+        assert_eq!(healthz_url(Some("10.0.0.5:80")), "http://10.0.0.5:80/healthz");
+        assert_eq!(healthz_url(Some(" ")), "http://127.0.0.1:8080/healthz");
+    }
     use super::*;
 
     #[test]
