@@ -338,13 +338,6 @@ pub(super) fn setup(
     Ok(out)
 }
 
-pub(super) fn job_err(e: crate::jobs::JobError) -> DtoError {
-    match e {
-        crate::jobs::JobError::Invalid { field, reason } => DtoError::new(super::pointer_of(&field, "/model"), reason),
-        other => DtoError::new("", other.to_string()),
-    }
-}
-
 impl TryFrom<&ForcedResponseJobDoc> for ForcedResponseJob {
     type Error = DtoError;
     fn try_from(d: &ForcedResponseJobDoc) -> Result<Self, DtoError> {
@@ -406,7 +399,7 @@ impl TryFrom<&ForcedResponseJobDoc> for ForcedResponseJob {
                 ));
             }
         };
-        ForcedResponseJob::new(s, drive).map_err(job_err)
+        ForcedResponseJob::new(s, drive).map_err(DtoError::from_job)
     }
 }
 
@@ -459,6 +452,6 @@ impl TryFrom<&FrfSweepJobDoc> for FrfSweepJob {
                 ));
             }
         };
-        FrfSweepJob::new(s, ratios, d.include_standard).map_err(job_err)
+        FrfSweepJob::new(s, ratios, d.include_standard).map_err(DtoError::from_job)
     }
 }

@@ -147,7 +147,7 @@ impl TryFrom<&ParametricMapJobDoc> for ParametricMapJob {
                 continuation_transient_periods: s.continuation_transient_periods.unwrap_or(40.0),
             },
         );
-        job.map_err(super::forced::job_err)
+        job.map_err(DtoError::from_job)
     }
 }
 

@@ -38,6 +38,12 @@ impl DtoError {
         DtoError { pointer: pointer.into(), reason }
     }
 
+    /// A job's construction error as this document's error: an input error gets its field's pointer, anything else
+    /// its message at the document root.
+    pub fn from_job(e: JobError) -> Self {
+        job_error_pointer(&e).unwrap_or_else(|| DtoError::new("", e.to_string()))
+    }
+
     /// Map a domain validation error (dotted names such as `clamp.segments[1].length_m`) to this document's
     /// pointers; model extensions live under `model_prefix`.
     pub fn from_beam(e: BeamError, model_prefix: &str) -> Self {

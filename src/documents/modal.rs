@@ -5,7 +5,6 @@ use utoipa::ToSchema;
 
 use super::DtoError;
 use super::bar::{BarDoc, ClampDoc, ModelDoc, boring_bar};
-use crate::jobs::JobError;
 use crate::jobs::modal::{FrfRequest, ModalJob, ModalOutput};
 
 /// A frequency grid [Hz]: `count` points from `from` to `to` inclusive.
@@ -94,12 +93,8 @@ impl TryFrom<&ModalJobDoc> for ModalJob {
                 frequencies_hz: f.frequency_hz.values("/frf/frequency_hz")?,
             }),
         };
-        ModalJob::new(bar, d.modes, d.shape_points.unwrap_or(101), d.evaluate_from_tip_m.clone(), frf).map_err(|e| {
-            match e {
-                JobError::Invalid { field, reason } => DtoError::new(super::pointer_of(&field, "/model"), reason),
-                other => DtoError::new("", other.to_string()),
-            }
-        })
+        ModalJob::new(bar, d.modes, d.shape_points.unwrap_or(101), d.evaluate_from_tip_m.clone(), frf)
+            .map_err(DtoError::from_job)
     }
 }
 

@@ -5,8 +5,7 @@ use utoipa::ToSchema;
 
 use super::bar::{BarDoc, ClampDoc, ModelDoc, boring_bar};
 use super::forced::{DamperDoc, ExcitationDoc, FrfSweepJobDoc, RatioRangeDoc, SimulationDoc};
-use super::{DtoError, JobDocument, pointer_of};
-use crate::jobs::JobError;
+use super::{DtoError, JobDocument};
 use crate::jobs::forced::FrfSweepJob;
 use crate::jobs::stability::{ModeSource, StabilityJob, StabilityOutput};
 use crate::physics::stability::{BetterSpeedKind, Mode, SafeDepth, SafeDepthQuery, SpeedRange, rpm_from_cutting_speed};
@@ -121,13 +120,6 @@ struct Source<'a> {
     excitation: Option<&'a ExcitationDoc>,
     damper_sweep: Option<&'a DamperSweepDoc>,
     insert: Option<&'a InsertDoc>,
-}
-
-fn job_err(e: JobError) -> DtoError {
-    match e {
-        JobError::Invalid { field, reason } => DtoError::new(pointer_of(&field, "/model"), reason),
-        other => DtoError::new("", other.to_string()),
-    }
 }
 
 impl Source<'_> {
@@ -261,7 +253,7 @@ impl TryFrom<&StabilityJobDoc> for StabilityJob {
             speed_range(&d.spindle_speed_rpm, "/spindle_speed_rpm")?,
             d.max_points_per_lobe.unwrap_or(400),
         )
-        .map_err(job_err)
+        .map_err(DtoError::from_job)
     }
 }
 
@@ -396,7 +388,7 @@ impl SafeDepthRequestDoc {
             range,
             50,
         )
-        .map_err(job_err)
+        .map_err(DtoError::from_job)
         .map_err(|e| {
             if e.pointer.starts_with("/cutting/specific") || e.pointer.starts_with("/spindle_speed_rpm") {
                 DtoError { pointer: e.pointer.replace("/spindle_speed_rpm", "/search_range_rpm"), reason: e.reason }
