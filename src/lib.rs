@@ -10,6 +10,7 @@ pub mod documents;
 pub mod formats;
 pub mod jobs;
 pub mod physics;
+pub mod render;
 pub mod service;
 
 #[cfg(test)]

@@ -35,13 +35,15 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a job document (`{"kind": "modal", ...}`) locally and print its JSON result.
+    /// Run a job document (`{"kind": "modal", ...}`) locally and print its JSON result (or an export of it).
     Run {
         /// The job document (JSON); `-` reads standard input.
         job: PathBuf,
         /// Write the result here instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        output: OutputArgs,
         /// Hide the progress bar.
         #[arg(long)]
         quiet: bool,
@@ -51,6 +53,8 @@ enum Command {
         manifest: PathBuf,
         #[arg(long)]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        output: OutputArgs,
         #[arg(long)]
         quiet: bool,
     },
@@ -94,6 +98,52 @@ enum Command {
     },
 }
 
+/// What `run` and `analyze` write besides (or instead of) the JSON result.
+#[derive(clap::Args, Debug, Default)]
+struct OutputArgs {
+    /// The result's format: the JSON document, one CSV table of it (`--table`), CutPro `.frf` or UFF 58 of its FRF.
+    #[arg(long, value_enum, default_value = "json")]
+    format: OutFormat,
+    /// The CSV table (`--format csv`; default the result's first). An unknown name lists the tables.
+    #[arg(long)]
+    table: Option<String>,
+    /// Write every plot of the result as `<name>.svg` into this directory (created if missing).
+    #[arg(long)]
+    plots_dir: Option<PathBuf>,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum OutFormat {
+    #[default]
+    Json,
+    Csv,
+    Frf,
+    Uff58,
+}
+
+impl OutFormat {
+    fn export(self) -> boresim::render::ExportFormat {
+        use boresim::render::ExportFormat as F;
+        match self {
+            OutFormat::Json => F::Json,
+            OutFormat::Csv => F::Csv,
+            OutFormat::Frf => F::CutproFrf,
+            OutFormat::Uff58 => F::Uff58,
+        }
+    }
+}
+
+/// Write every plot of a result into `dir`; returns how many.
+fn write_plots(doc: &JobResultDoc, dir: &std::path::Path) -> anyhow::Result<usize> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let plots = boresim::render::all_plots(doc).context("drawing the plots")?;
+    for (name, svg) in &plots {
+        let file = dir.join(format!("{name}.svg"));
+        std::fs::write(&file, svg).with_context(|| format!("writing {}", file.display()))?;
+    }
+    Ok(plots.len())
+}
+
 /// Exit code for invalid input (the job document), as documented in the README.
 const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code for an invalid command line (sysexits' EX_USAGE), distinct from [`EXIT_BAD_INPUT`].
@@ -116,14 +166,14 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
-        Command::Run { job, out, quiet } => match run(&job, out.as_ref(), quiet) {
+        Command::Run { job, out, output, quiet } => match run(&job, out.as_ref(), &output, quiet) {
             Ok(code) => code,
             Err(e) => {
                 eprintln!("error: {e:#}");
                 ExitCode::FAILURE
             }
         },
-        Command::Analyze { manifest, out, quiet } => match analyze(&manifest, out.as_ref(), quiet) {
+        Command::Analyze { manifest, out, output, quiet } => match analyze(&manifest, out.as_ref(), &output, quiet) {
             Ok(code) => code,
             Err(e) => {
                 eprintln!("error: {e:#}");
@@ -310,21 +360,56 @@ fn finite_or_fail<T: serde::Serialize>(doc: &T) -> anyhow::Result<()> {
     }
 }
 
-fn run(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Result<ExitCode> {
+fn run(path: &PathBuf, out: Option<&PathBuf>, opts: &OutputArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let text = read_input(path)?;
-    run_text(&text, path, out, quiet)
+    run_text(&text, path, out, opts, quiet)
 }
 
 /// Run a job document's text; recording files resolve relative to `path`'s directory.
-fn run_text(text: &str, path: &std::path::Path, out: Option<&PathBuf>, quiet: bool) -> anyhow::Result<ExitCode> {
+fn run_text(
+    text: &str,
+    path: &std::path::Path,
+    out: Option<&PathBuf>,
+    opts: &OutputArgs,
+    quiet: bool,
+) -> anyhow::Result<ExitCode> {
+    if opts.table.is_some() && opts.format != OutFormat::Csv {
+        eprintln!("error: --table applies to --format csv only");
+        return Ok(ExitCode::from(EXIT_USAGE));
+    }
     let output = match run_doc(text, path, quiet, None)? {
         Ok(o) => o,
         Err(code) => return Ok(code),
     };
     let doc = JobResultDoc::from(&output);
     finite_or_fail(&doc)?;
-    let json = serde_json::to_string_pretty(&doc).context("serialising the result")?;
-    write_output(out, json)?;
+    if let Some(dir) = &opts.plots_dir {
+        let n = write_plots(&doc, dir)?;
+        if !quiet {
+            eprintln!("{n} plots written to {}", dir.display());
+        }
+    }
+    let text = if opts.format == OutFormat::Json {
+        serde_json::to_string_pretty(&doc).context("serialising the result")?
+    } else {
+        let e = match boresim::render::export(&doc, opts.format.export(), opts.table.as_deref()) {
+            Ok(e) => e,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return Ok(ExitCode::from(EXIT_USAGE));
+            }
+        };
+        if opts.format == OutFormat::Uff58 {
+            // binary (58b): written as it is, never through a text conversion
+            match out {
+                Some(p) => std::fs::write(p, &e.bytes).with_context(|| format!("writing {}", p.display()))?,
+                None => std::io::stdout().lock().write_all(&e.bytes).context("writing standard output")?,
+            }
+            return Ok(ExitCode::SUCCESS);
+        }
+        String::from_utf8(e.bytes).context("the export is not text")?.trim_end().to_owned()
+    };
+    write_output(out, text)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -392,11 +477,7 @@ fn reconcile(
         std::fs::write(p, json + "\n").with_context(|| format!("writing {}", p.display()))?;
     }
     if let Some(dir) = plots_dir {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        for (name, svg) in &r.plots {
-            let file = dir.join(format!("{name}.svg"));
-            std::fs::write(&file, svg).with_context(|| format!("writing {}", file.display()))?;
-        }
+        write_plots(&doc, dir)?;
     }
     let mut stdout = std::io::stdout().lock();
     writeln!(stdout, "{}", r.verdict).context("writing standard output")?;
@@ -413,7 +494,7 @@ fn reconcile(
 }
 
 /// `boresim analyze MANIFEST.json`: the manifest is a `recording_analysis` document without its `kind`.
-fn analyze(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Result<ExitCode> {
+fn analyze(path: &PathBuf, out: Option<&PathBuf>, opts: &OutputArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let text = read_input(path)?;
     let mut value: serde_json::Value = match serde_json::from_str(&text) {
         Ok(v) => v,
@@ -425,5 +506,5 @@ fn analyze(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Result
     if let Some(obj) = value.as_object_mut() {
         obj.insert("kind".into(), serde_json::Value::String("recording_analysis".into()));
     }
-    run_text(&serde_json::to_string(&value)?, path, out, quiet)
+    run_text(&serde_json::to_string(&value)?, path, out, opts, quiet)
 }

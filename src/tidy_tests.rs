@@ -273,7 +273,7 @@ fn physics_imports_nothing_above_it() {
 }
 
 /// The layers of the library, lowest first: a module may name its own layer and the ones before it, never one after.
-const LAYERS: &[&str] = &["physics", "formats", "jobs", "documents", "service"];
+const LAYERS: &[&str] = &["physics", "formats", "jobs", "documents", "render", "service"];
 
 #[test]
 fn no_layer_names_one_above_it() {

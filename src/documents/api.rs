@@ -270,7 +270,7 @@ pub struct UploadForm {
 }
 
 /// A stored upload.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct UploadDoc {
     /// Hex SHA-256 of the bytes: the upload's id.
     pub id: String,
@@ -294,7 +294,7 @@ pub enum SafeDepthPendingStatus {
 }
 
 /// Answer while the damper's ζ_eq is being computed.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct SafeDepthPendingDoc {
     /// Always `computing_damper_damping`.
     pub status: SafeDepthPendingStatus,
@@ -315,4 +315,52 @@ mod job_error_code_tests {
             assert_eq!(serde_json::from_value::<JobErrorCode>(serde_json::json!(c.as_str())).unwrap(), c);
         }
     }
+}
+
+/// A plot a result has: `GET url` answers it as `image/svg+xml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlotLinkDoc {
+    /// `[a-z0-9_]{1,64}`.
+    pub name: String,
+    pub title: String,
+    pub url: String,
+}
+
+/// Answer to `GET /v1/jobs/{id}/plots`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlotListDoc {
+    pub plots: Vec<PlotLinkDoc>,
+}
+
+/// A file format of `GET /v1/jobs/{id}/result?format=…`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ExportFormatDoc {
+    /// The result document.
+    Json,
+    /// One table of the result (`table`), RFC 4180, header row with units in the names.
+    Csv,
+    /// CutPro text: frequency, real and imaginary receptance (m/N).
+    Frf,
+    /// Universal File Format dataset 58 (ASCII).
+    Uff58,
+}
+
+/// An export a result offers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ExportLinkDoc {
+    pub format: ExportFormatDoc,
+    /// The CSV table (`format=csv` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<String>,
+    pub title: String,
+    pub url: String,
+    /// The file name the download carries (`Content-Disposition`).
+    pub filename: String,
+}
+
+/// Answer to `GET /v1/jobs/{id}/exports`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ExportListDoc {
+    pub exports: Vec<ExportLinkDoc>,
 }

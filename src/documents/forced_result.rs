@@ -69,7 +69,7 @@ impl From<&SolverStatsDoc> for SolverStats {
 }
 
 /// Model facts reported with impact results.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ImpactModelDoc {
     pub natural_frequencies_hz: Vec<f64>,
     pub tip_phi: Vec<f64>,
@@ -162,7 +162,7 @@ impl From<&SweepPartDoc> for SweepPart {
 }
 
 /// Energy ledger [J].
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct EnergyDoc {
     pub external_work_j: f64,
     pub modal_damping_loss_j: f64,
@@ -176,7 +176,7 @@ pub struct EnergyDoc {
 }
 
 /// A ball's statistics and decimated trajectory (relative to the moving cavity centre).
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct BallDoc {
     pub position_from_tip_m: f64,
     /// Thesis Table 8 class 1–4 (README: criterion).
@@ -194,7 +194,7 @@ pub struct BallDoc {
 }
 
 /// Decimated tip displacement.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct TimeSeriesDoc {
     pub t_s: Vec<f64>,
     pub tip_x_m: Vec<f64>,
@@ -202,7 +202,7 @@ pub struct TimeSeriesDoc {
 }
 
 /// Result of a `forced_response` job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ForcedResponseResultDoc {
     pub model: ImpactModelDoc,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -272,7 +272,7 @@ impl From<&ForcedResponseOutput> for ForcedResponseResultDoc {
 }
 
 /// A resonance peak.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct PeakDoc {
     /// |G|max.
     pub gain: f64,
@@ -308,7 +308,7 @@ impl From<&Peak> for PeakDoc {
 }
 
 /// One frequency point of a sweep.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct SweepPointDoc {
     pub frequency_ratio: f64,
     pub frequency_hz: f64,
@@ -331,7 +331,7 @@ pub struct SweepPointDoc {
 }
 
 /// Result of a `frf_sweep` job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct FrfSweepResultDoc {
     pub model: ImpactModelDoc,
     pub points: Vec<SweepPointDoc>,

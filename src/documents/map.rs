@@ -219,7 +219,7 @@ impl From<&MapCellDoc> for MapCell {
 }
 
 /// A section of a two-axis map: the peak RMS along one axis at a fixed value of the other (thesis Figure 27).
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct SectionDoc {
     /// The parameter held fixed and its value.
     pub fixed_parameter: MapParameterDoc,
@@ -231,7 +231,7 @@ pub struct SectionDoc {
 }
 
 /// Result of a `parametric_map` job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ParametricMapResultDoc {
     pub axes: Vec<MapAxisDoc>,
     /// Row-major: the first axis varies slowest.
@@ -242,6 +242,18 @@ pub struct ParametricMapResultDoc {
     pub best_zeta_cell: usize,
     /// For two axes: every row and column of the grid.
     pub sections: Vec<SectionDoc>,
+    /// What `gap_multiplier` and `force_multiplier` multiply.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<MapBaseDoc>,
+}
+
+/// The base values of a map's multipliers.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
+pub struct MapBaseDoc {
+    /// Cavity Ø − ball Ø [m].
+    pub diametral_clearance_m: f64,
+    pub force_x_n: f64,
+    pub force_y_n: f64,
 }
 
 fn param_doc(p: MapParameter) -> MapParameterDoc {
@@ -291,6 +303,11 @@ impl From<&ParametricMapOutput> for ParametricMapResultDoc {
             best_rms_cell: o.best_rms,
             best_zeta_cell: o.best_zeta,
             sections,
+            base: Some(MapBaseDoc {
+                diametral_clearance_m: o.base_diametral_clearance_m,
+                force_x_n: o.base_force_n[0],
+                force_y_n: o.base_force_n[1],
+            }),
         }
     }
 }

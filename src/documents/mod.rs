@@ -131,7 +131,7 @@ impl TryFrom<&JobDocument> for JobSpec {
 }
 
 /// A job's result document.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum JobResultDoc {
     Modal(modal::ModalResultDoc),

@@ -99,7 +99,7 @@ impl TryFrom<&ModalJobDoc> for ModalJob {
 }
 
 /// A sampled mode shape.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ShapeDoc {
     /// Axial coordinate [m], z = 0 at the back end of the clamp.
     pub z_m: Vec<f64>,
@@ -108,7 +108,7 @@ pub struct ShapeDoc {
 }
 
 /// One mode of the result.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ModeDoc {
     pub number: usize,
     pub frequency_hz: f64,
@@ -121,12 +121,12 @@ pub struct ModeDoc {
     pub tip_modal_mass_kg: f64,
     pub shape: ShapeDoc,
     /// Φ at the requested `evaluate_from_tip_m` points, same order.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub phi_at_points: Vec<f64>,
 }
 
 /// Solver diagnostics.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ModalSolverDoc {
     /// `exact_dynamic_stiffness` (Wittrick–Williams count + bisection).
     pub method: String,
@@ -139,7 +139,7 @@ pub struct ModalSolverDoc {
 }
 
 /// A receptance FRF.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct FrfResultDoc {
     pub output_from_tip_m: f64,
     pub input_from_tip_m: f64,
@@ -151,7 +151,7 @@ pub struct FrfResultDoc {
 }
 
 /// Result of a `modal` job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ModalResultDoc {
     /// L2 + L1 [m]; the tip is at z = total_length_m.
     pub total_length_m: f64,
@@ -160,7 +160,7 @@ pub struct ModalResultDoc {
     /// Exact static tip stiffness under a tip load [N/m].
     pub static_tip_stiffness_n_m: f64,
     pub modes: Vec<ModeDoc>,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub evaluate_from_tip_m: Vec<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frf: Option<FrfResultDoc>,

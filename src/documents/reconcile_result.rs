@@ -2,14 +2,14 @@
 //! direction checks) and its conversion from the report. Separate from the request document in
 //! [`super::reconcile`] (baseline, records, merge-patch overrides, recordings): a result names no request type.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::jobs::reconcile::ReconcileOutput;
 use crate::physics::reconcile::report::{ModelScore, ReconcileReport};
 
 /// A fitted parameter.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ParameterDoc {
     pub name: String,
     pub unit: String,
@@ -20,7 +20,7 @@ pub struct ParameterDoc {
 }
 
 /// A fitted and scored model.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ModelScoreDoc {
     pub label: String,
     pub candidates: Vec<String>,
@@ -43,7 +43,7 @@ pub struct ModelScoreDoc {
     pub accepted: bool,
     /// Why the fitted values are not a physical explanation (empty: plausible); an implausible model is never
     /// accepted.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub implausible: Vec<String>,
     /// Against the baseline (for pairs `delta_bic`/`heldout_gain` are against the single they extend).
     pub delta_bic_vs_baseline: f64,
@@ -93,7 +93,7 @@ impl From<&ModelScore> for ModelScoreDoc {
 }
 
 /// Measured vs predicted, one measured mode of one record.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ComparisonDoc {
     pub record: String,
     pub mode: usize,
@@ -112,7 +112,7 @@ pub struct ComparisonDoc {
 }
 
 /// One residual of the residual map.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ResidualDoc {
     pub record: String,
     pub mode: usize,
@@ -130,27 +130,27 @@ pub struct ResidualDoc {
 }
 
 /// A record as measured.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct RecordSummaryDoc {
     pub name: String,
     pub overhang_m: f64,
     pub modes_measured: usize,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub analysis_warnings: Vec<String>,
     /// Spectral peaks not used as modes (no decay, no valid frequency) [Hz].
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rejected_peaks_hz: Vec<f64>,
 }
 
 /// A candidate that does not apply, or a fit that failed.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct SkippedDoc {
     pub label: String,
     pub reason: String,
 }
 
 /// Does a candidate's physics move the calibrated model toward the measurements where it misses?
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct DirectionCheckDoc {
     pub candidate: String,
     /// `supports`, `contradicts`, `mixed` or `no_effect`.
@@ -165,7 +165,7 @@ pub struct DirectionCheckDoc {
 }
 
 /// Result of a `reconcile` job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct ReconcileResultDoc {
     pub verdict: String,
     pub chosen: Vec<String>,
@@ -178,7 +178,7 @@ pub struct ReconcileResultDoc {
     /// Records left out (analysis failed, double hit, saturated sensor …) with the reason.
     pub skipped: Vec<SkippedDoc>,
     /// How the records of each configuration (repeat hits of one set-up) agree.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub configuration_notes: Vec<String>,
     pub findings: Vec<String>,
     pub unexplained: Vec<String>,

@@ -93,7 +93,7 @@ impl RecordingAnalysisJobDoc {
 }
 
 /// A value with its standard uncertainty and validity.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct EstimateDoc {
     pub value: f64,
     pub std_uncertainty: f64,
@@ -101,16 +101,16 @@ pub struct EstimateDoc {
 }
 
 /// A damping ratio by one method.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct DampingDoc {
     pub damping_ratio: f64,
     pub std_uncertainty: f64,
     pub valid: bool,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct DampingByMethodDoc {
     /// Thesis Eqs. (34)–(35) over n cycles of the band-passed decay.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -128,7 +128,7 @@ pub struct DampingByMethodDoc {
 }
 
 /// How an impact record's mode was identified: its fitted modal constant and the detection test it passed.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct IdentificationDoc {
     /// Modal constant r = φ(sensor)·φ(hit) of the receptance [1/kg], real and imaginary parts.
     pub modal_constant_re_per_kg: f64,
@@ -145,7 +145,7 @@ pub struct IdentificationDoc {
 }
 
 /// A line at an integer multiple of a mode (nonlinearity), not a mode.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct HarmonicDoc {
     pub frequency_hz: f64,
     /// Index into `modes` of the parent mode.
@@ -155,14 +155,14 @@ pub struct HarmonicDoc {
 }
 
 /// A significant line not accepted as a mode.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct RejectedLineDoc {
     pub frequency_hz: f64,
     pub reason: String,
 }
 
 /// The detection test as applied to an impact record.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct DetectionDoc {
     /// Family-wise probability that noise alone yields a mode in this record.
     pub false_alarm_rate: f64,
@@ -176,7 +176,7 @@ pub struct DetectionDoc {
 }
 
 /// Agreement of several hits in one record.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct HitConsistencyDoc {
     pub hits: usize,
     /// Per mode: largest frequency difference between hits in standard uncertainties.
@@ -188,7 +188,7 @@ pub struct HitConsistencyDoc {
     pub consistent: bool,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct StiffnessDoc {
     /// Eq. (36): 1/(2 h_c) [N/m].
     pub dynamic_stiffness_n_m: f64,
@@ -200,7 +200,7 @@ pub struct StiffnessDoc {
     pub accelerance_peak_m_s2_n: f64,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct AmplitudeWindowDoc {
     pub start_s: f64,
     pub end_s: f64,
@@ -209,7 +209,7 @@ pub struct AmplitudeWindowDoc {
 }
 
 /// ζ against amplitude over successive windows, with the slope's significance (clamp friction shows up here).
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct AmplitudeDependenceDoc {
     pub windows: Vec<AmplitudeWindowDoc>,
     pub amplitude_unit: String,
@@ -221,7 +221,7 @@ pub struct AmplitudeDependenceDoc {
     pub significant: bool,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct RecordedModeDoc {
     pub frequency_hz: EstimateDoc,
     pub peak_frequency_hz: f64,
@@ -306,7 +306,7 @@ impl From<WarningCode> for WarningCodeDoc {
     }
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct WarningDoc {
     pub code: WarningCodeDoc,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -316,7 +316,7 @@ pub struct WarningDoc {
     pub value: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct PlotDoc {
     pub frequency_hz: Vec<f64>,
     pub magnitude: Vec<f64>,
@@ -327,7 +327,7 @@ pub struct PlotDoc {
     pub coherence: Option<Vec<f64>>,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct CuttingDoc {
     pub accel_rms_m_s2: f64,
     pub dominant_frequency_hz: f64,
@@ -336,7 +336,7 @@ pub struct CuttingDoc {
     pub stable: bool,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct RecordingResultDoc {
     pub file: String,
     /// `impact`, `free_decay`, `cutting` or `frf`.
@@ -353,23 +353,23 @@ pub struct RecordingResultDoc {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cutting: Option<CuttingDoc>,
     /// Impact records: lines at integer multiples of a mode.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub harmonics: Vec<HarmonicDoc>,
     /// Impact records: significant lines that were not accepted as modes.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rejected_lines: Vec<RejectedLineDoc>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub detection: Option<DetectionDoc>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hit_consistency: Option<HitConsistencyDoc>,
     /// Peak force of each hit [N].
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub hit_peaks_n: Vec<f64>,
     pub plot: PlotDoc,
 }
 
 /// Result of a `recording_analysis` job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct RecordingAnalysisResultDoc {
     pub recordings: Vec<RecordingResultDoc>,
 }

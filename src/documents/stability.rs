@@ -401,20 +401,20 @@ impl SafeDepthRequestDoc {
 }
 
 /// One lobe point.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct LobePointDoc {
     pub spindle_speed_rpm: f64,
     pub depth_m: f64,
     pub chatter_frequency_hz: f64,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct LobeDoc {
     pub index: u32,
     pub points: Vec<LobePointDoc>,
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct EnvelopePointDoc {
     pub spindle_speed_rpm: f64,
     pub depth_m: f64,
@@ -423,7 +423,7 @@ pub struct EnvelopePointDoc {
 }
 
 /// Result of a `stability` job.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct StabilityResultDoc {
     /// a_lim,min [m]: below it every speed is stable.
     pub min_depth_m: f64,
@@ -498,7 +498,7 @@ impl From<&StabilityOutput> for StabilityResultDoc {
     }
 }
 
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct BetterSpeedDoc {
     pub spindle_speed_rpm: f64,
     pub limit_depth_m: f64,
@@ -510,7 +510,7 @@ pub struct BetterSpeedDoc {
 }
 
 /// Answer of `POST /v1/safe-depth`.
-#[derive(Debug, Clone, Serialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct SafeDepthResultDoc {
     pub spindle_speed_rpm: f64,
     /// Recommended maximum depth of cut [m] = limit / safety factor.
@@ -526,9 +526,31 @@ pub struct SafeDepthResultDoc {
     pub modes: Vec<ToolModeDoc>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zeta_eq: Option<f64>,
+    /// With `?plots=true`: the stability limit over the search range that the answer was read from.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub envelope: Vec<EnvelopePointDoc>,
+    /// With `?plots=true`: `lobes`, the envelope with the chosen speed, its safe depth and the better speeds
+    /// marked (SVG).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub plots: std::collections::BTreeMap<String, String>,
 }
 
 impl SafeDepthResultDoc {
+    /// The same answer with its envelope (the plot is drawn by the render layer from it).
+    pub fn with_envelope(mut self, sd: &SafeDepth) -> Self {
+        self.envelope = sd
+            .envelope
+            .iter()
+            .map(|p| EnvelopePointDoc {
+                spindle_speed_rpm: p.spindle_speed_rpm,
+                depth_m: p.depth_m,
+                chatter_frequency_hz: p.chatter_frequency_hz,
+                lobe_index: p.lobe_index,
+            })
+            .collect();
+        self
+    }
+
     pub fn new(sd: &SafeDepth, modes: &[Mode], zeta_eq: Option<f64>) -> Self {
         SafeDepthResultDoc {
             spindle_speed_rpm: sd.spindle_speed_rpm,
@@ -557,6 +579,8 @@ impl SafeDepthResultDoc {
                 .collect(),
             modes: modes_doc(modes),
             zeta_eq,
+            envelope: Vec::new(),
+            plots: Default::default(),
         }
     }
 }

@@ -125,6 +125,9 @@ pub struct ParametricMapOutput {
     /// Index of the cell with the lowest peak RMS, and of the one with the highest ζ_eq.
     pub best_rms: usize,
     pub best_zeta: usize,
+    /// What the multipliers multiply: the damper's diametral clearance [m] and the force amplitudes F_x0, F_y0 [N].
+    pub base_diametral_clearance_m: f64,
+    pub base_force_n: [f64; 2],
 }
 
 pub fn cells(job: &ParametricMapJob) -> usize {
@@ -386,7 +389,14 @@ pub fn merge(job: &ParametricMapJob, cells_in: Vec<MapCell>) -> Result<Parametri
     }
     let best_rms = (0..n).min_by(|&a, &b| cells_in[a].peak_rms_x_m.total_cmp(&cells_in[b].peak_rms_x_m)).unwrap_or(0);
     let best_zeta = (0..n).max_by(|&a, &b| cells_in[a].zeta_eq.total_cmp(&cells_in[b].zeta_eq)).unwrap_or(0);
-    Ok(ParametricMapOutput { axes: job.axes.clone(), cells: cells_in, best_rms, best_zeta })
+    Ok(ParametricMapOutput {
+        axes: job.axes.clone(),
+        cells: cells_in,
+        best_rms,
+        best_zeta,
+        base_diametral_clearance_m: job.setup.damper.as_ref().map_or(0.0, |d| d.diametral_clearance_m()),
+        base_force_n: [job.setup.force_x_n, job.setup.force_y_n],
+    })
 }
 
 /// Run the whole map in this process (cells in parallel, merged in index order).

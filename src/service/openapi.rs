@@ -17,7 +17,7 @@ use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::routes::{jobs, modal, ops, safe_depth, uploads};
+use super::routes::{jobs, modal, ops, safe_depth, uploads, views};
 use super::state::AppState;
 use crate::documents::problem::{FieldErrorDoc, ProblemDoc};
 
@@ -135,12 +135,14 @@ pub fn router() -> (axum::Router<AppState>, utoipa::openapi::OpenApi) {
     let (router, mut api) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(jobs::submit, jobs::list))
         .routes(routes!(jobs::get_job, jobs::cancel))
-        .routes(routes!(jobs::result))
+        .routes(routes!(views::result))
+        .routes(routes!(views::plots))
+        .routes(routes!(views::exports))
         .routes(routes!(modal::modal))
         .routes(routes!(safe_depth::safe_depth))
         .routes(no_body_limit(routes!(uploads::upload)))
         .routes(routes!(uploads::get_upload))
-        .routes(routes!(jobs::plot))
+        .routes(routes!(views::plot))
         .routes(routes!(ops::healthz))
         .routes(routes!(ops::readyz))
         .routes(routes!(ops::metrics))

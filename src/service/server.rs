@@ -29,7 +29,7 @@ use super::auth::{AccessKeys, ApiKeys, require_key};
 use super::config::{ServeArgs, WorkerArgs, WorkerCmdArgs};
 use super::extract::BodyLimit;
 use super::problem::{add_request_context, method_not_allowed, not_found, panic_response};
-use super::routes::ops;
+use super::routes::{ops, page};
 use super::state::{AppState, Limits, StateInner};
 use super::store::{self, Backend, Store, StoreError};
 use super::worker::{Worker, WorkerOptions, WorkerStartError};
@@ -168,6 +168,9 @@ fn app(state: AppState, args: &ServeArgs) -> Router {
     let request_id = HeaderName::from_static("x-request-id");
     let router = api
         .route("/openapi.json", get(ops::openapi_json))
+        .route("/", get(page::index))
+        .route("/assets/app.js", get(page::app_js))
+        .route("/assets/style.css", get(page::style_css))
         .method_not_allowed_fallback(method_not_allowed)
         .fallback(not_found)
         .with_state(state)

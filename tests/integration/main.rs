@@ -23,6 +23,7 @@ mod modal_fast;
 mod modal_property;
 mod modal_thesis;
 mod parametric_map;
+mod plots_exports;
 mod reconcile_cli;
 mod reconcile_http;
 mod reconcile_real;

@@ -255,7 +255,7 @@ pub fn damping(points: &[DampingPoint], after_label: &str) -> Result<String, Str
         chart
             .configure_mesh()
             .x_desc("displacement amplitude at the sensor [µm]")
-            .y_desc("damping ratio ζ")
+            .y_desc("damping ratio ζ [–]")
             .draw()
             .map_err(err)?;
         let mut recs: Vec<&str> = points.iter().map(|p| p.record.as_str()).collect();

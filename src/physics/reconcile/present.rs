@@ -126,7 +126,7 @@ fn make_plots(
     let (x, x_label): (Vec<f64>, &str) = if distinct && problem.records.len() > 1 {
         (overhangs.iter().map(|o| o * 1e3).collect(), "overhang [mm]")
     } else {
-        ((0..problem.records.len()).map(|i| (i + 1) as f64).collect(), "record")
+        ((0..problem.records.len()).map(|i| (i + 1) as f64).collect(), "record number [–]")
     };
     let after_label = if chosen.is_empty() {
         "after (no physics accepted)".to_string()

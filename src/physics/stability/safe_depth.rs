@@ -71,6 +71,8 @@ pub struct SafeDepth {
     pub min_depth_m: f64,
     /// Speeds in the search range allowing deeper cuts (empty if none), by kind.
     pub better_speeds: Vec<BetterSpeed>,
+    /// The stability limit over the search range (what the answer was read from).
+    pub envelope: Vec<EnvelopePoint>,
 }
 
 /// Validates the query against the problem; returns the effective search range.
@@ -172,6 +174,7 @@ pub fn safe_depth(p: &StabilityProblem, q: &SafeDepthQuery) -> Result<SafeDepth,
         chatter_frequency_hz: limit.chatter_frequency_hz,
         min_depth_m: grid.global_min.depth_m,
         better_speeds,
+        envelope: env,
     })
 }
 

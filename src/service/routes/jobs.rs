@@ -9,7 +9,7 @@ use uuid::Uuid;
 use crate::documents::api::{
     JobErrorCode, JobErrorDoc, JobLinksDoc, JobListDoc, JobStatusDoc, JobStatusKind, PartsDoc, SubmittedDoc,
 };
-use crate::documents::{JobDocument, JobResultDoc, pointer_of};
+use crate::documents::{JobDocument, pointer_of};
 use crate::jobs::{self, JobSpec, cost::cost};
 use crate::service::canonical::{canonical_json, sha256_hex};
 use crate::service::extract::{JobId, JsonBody, ListParams};
@@ -25,8 +25,6 @@ problems!(SubmitProblems: 400, 401, 413, 415, 422, 429, 500, 503);
 problems!(ListProblems: 400, 401, 500, 503);
 problems!(GetProblems: 400, 401, 404, 500, 503);
 problems!(CancelProblems: 400, 401, 404, 409, 500, 503);
-problems!(ResultProblems: 400, 401, 404, 409, 500, 503);
-problems!(PlotProblems: 400, 401, 404, 409, 500, 503);
 
 fn time(ms: i64) -> DateTime<Utc> {
     Utc.timestamp_millis_opt(ms).single().unwrap_or_default()
@@ -228,21 +226,6 @@ pub async fn cancel(State(s): State<AppState>, JobId(id): JobId) -> Result<Respo
     }
 }
 
-/// The result document of a succeeded job.
-///
-/// **409** while the job is queued or running, and for failed or cancelled jobs (which have none; their status
-/// says why).
-#[utoipa::path(get, path = "/v1/jobs/{id}/result", tag = "jobs", operation_id = "get_job_result",
-    params(("id" = Uuid, Path, description = "Job id")),
-    responses((status = 200, description = "The result document", body = JobResultDoc), ResultProblems),
-    security((), ("bearer" = [])))]
-pub async fn result(State(s): State<AppState>, JobId(id): JobId) -> Result<Response, ApiError> {
-    let (_, json) = stored_result(&s, id).await?;
-    let mut resp = (StatusCode::OK, json).into_response();
-    resp.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
-    Ok(resp)
-}
-
 /// The stored result document of a job that succeeded (its row, and the decoded JSON bytes); 404 for an unknown job,
 /// 409 naming the status for one that has not succeeded. The one place that reads results back (the result and
 /// plot routes, the safe-depth cache).
@@ -267,42 +250,4 @@ pub(crate) async fn stored_result_value(s: &AppState, id: Uuid) -> Result<(JobRo
     let json = serde_json::from_slice(&bytes)
         .map_err(|e| ApiError::Internal(format!("job {id}: stored result unreadable: {e}")))?;
     Ok((row, json))
-}
-
-/// One plot of a succeeded job's result, as an SVG image.
-///
-/// Results that carry plots (e.g. `reconcile`: predicted vs measured before and after) hold them under
-/// `plots.{name}`; this serves one as `image/svg+xml` so a browser or report can embed it directly. **404** when the
-/// result has no plot of that name (the message lists the ones it has); **409** while the job has no result.
-#[utoipa::path(get, path = "/v1/jobs/{id}/plots/{name}", tag = "jobs", operation_id = "get_job_plot",
-    params(("id" = Uuid, Path, description = "Job id"),
-        ("name" = String, Path, description = "Plot name (a key of the result's `plots`)", pattern = "^[a-z0-9_]{1,64}$")),
-    responses((status = 200, description = "The plot", content_type = "image/svg+xml", body = String), PlotProblems),
-    security((), ("bearer" = [])))]
-pub async fn plot(
-    State(s): State<AppState>,
-    path: Result<axum::extract::Path<(String, String)>, axum::extract::rejection::PathRejection>,
-) -> Result<Response, ApiError> {
-    let axum::extract::Path((raw, name)) = path.map_err(|e| ApiError::bad_parameter("id", e.body_text()))?;
-    let id =
-        Uuid::parse_str(&raw).map_err(|_| ApiError::bad_parameter("id", format!("not a job id (a UUID): {raw:?}")))?;
-    if name.is_empty()
-        || name.len() > 64
-        || !name.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
-    {
-        return Err(ApiError::bad_parameter("name", format!("a plot name is [a-z0-9_]{{1,64}}, got {name:?}")));
-    }
-    let (row, json) = stored_result_value(&s, id).await?;
-    let plots = json.get("plots").and_then(serde_json::Value::as_object);
-    let Some(svg) = plots.and_then(|p| p.get(&name)).and_then(serde_json::Value::as_str) else {
-        let have: Vec<&str> = plots.map(|p| p.keys().map(String::as_str).collect()).unwrap_or_default();
-        return Err(ApiError::NotFound(if have.is_empty() {
-            format!("job {id} ({}) has no plots", row.kind)
-        } else {
-            format!("plot {name:?} of job {id}; it has: {}", have.join(", "))
-        }));
-    };
-    let mut resp = (StatusCode::OK, svg.to_owned()).into_response();
-    resp.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static("image/svg+xml"));
-    Ok(resp)
 }

@@ -4,5 +4,7 @@
 pub mod jobs;
 pub mod modal;
 pub mod ops;
+pub mod page;
 pub mod safe_depth;
 pub mod uploads;
+pub mod views;

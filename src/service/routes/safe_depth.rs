@@ -43,6 +43,8 @@ const SWEEP_RETRY: std::time::Duration = std::time::Duration::from_secs(30);
 /// canonical document) and the answer is **202** with the job's `Location`; once that job has succeeded the same
 /// request answers **200** in milliseconds.
 #[utoipa::path(post, path = "/v1/safe-depth", tag = "cam", operation_id = "safe_depth",
+    params(("plots" = Option<bool>, Query,
+        description = "`true`: the answer also carries `envelope` and `plots.lobes` (SVG: the envelope over the search range with the chosen speed, its safe depth and the better speeds marked)")),
     request_body(content = SafeDepthRequestDoc, content_type = "application/json", description = "Bar, damper, cutting data"),
     responses(
         (status = 200, description = "The safe depth", body = SafeDepthResultDoc),
@@ -55,8 +57,10 @@ const SWEEP_RETRY: std::time::Duration = std::time::Duration::from_secs(30);
     security(("bearer" = [])))]
 pub async fn safe_depth(
     State(s): State<AppState>,
+    uri: axum::http::Uri,
     JsonBody(req): JsonBody<SafeDepthRequestDoc>,
 ) -> Result<Response, ApiError> {
+    let with_plots = parse_plots_query(uri.query().unwrap_or(""))?;
     // every field (cutting data included) is checked before anything is queued
     req.to_job(None)?;
     let zeta_eq = match req.damper_sweep_document()? {
@@ -78,14 +82,43 @@ pub async fn safe_depth(
                 None => ApiError::ComputeFailed(format!("the safe depth could not be computed: {other}")),
             },
         })?;
-        let doc = SafeDepthResultDoc::new(&sd, &modes, zeta.map(|z| z.value));
+        let mut doc = SafeDepthResultDoc::new(&sd, &modes, zeta.map(|z| z.value));
+        if with_plots {
+            doc = doc.with_envelope(&sd);
+        }
         if let Some(pointer) = first_non_finite(&doc) {
             return Err(ApiError::ComputeFailed(format!("non-finite value at {pointer} of the result")));
+        }
+        if with_plots {
+            let svg = crate::render::safe_depth_plot(&doc)
+                .map_err(|e| ApiError::Internal(format!("the safe-depth plot: {e}")))?;
+            doc.plots.insert("lobes".into(), svg);
         }
         Ok(doc)
     })
     .await?;
     Ok((StatusCode::OK, axum::Json(doc)).into_response())
+}
+
+/// `plots=true|false`; anything else, or a repeated parameter, is a 400.
+fn parse_plots_query(query: &str) -> Result<bool, ApiError> {
+    let pairs: Vec<(String, String)> = serde_urlencoded::from_str(query)
+        .map_err(|e| ApiError::bad_parameter("query", format!("not a valid query string: {e}")))?;
+    let mut plots = None;
+    for (k, v) in pairs {
+        if k != "plots" {
+            return Err(ApiError::bad_parameter(k, "unknown parameter; this route takes plots"));
+        }
+        if plots.is_some() {
+            return Err(ApiError::bad_parameter("plots", "given more than once"));
+        }
+        plots = Some(match v.as_str() {
+            "true" => true,
+            "false" => false,
+            other => return Err(ApiError::bad_parameter("plots", format!("{other:?} is not true or false"))),
+        });
+    }
+    Ok(plots.unwrap_or(false))
 }
 
 fn pending(job: JobStatusDoc) -> Response {
