@@ -111,6 +111,10 @@ pub struct RunSummaryDoc {
     pub ledger_relative_error: f64,
     pub impacts: u64,
     pub solver: SolverStatsDoc,
+    /// X's first harmonic at the forcing frequency: the `[cos, sin]` amplitudes [m] of the least-squares fit
+    /// x ≈ c0 + a cos ωt + b sin ωt over the measured window (the force is F_x sin ωt); absent when unresolved.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_harmonic_x_m: Option<[f64; 2]>,
 }
 
 impl From<&RunSummary> for RunSummaryDoc {
@@ -122,6 +126,7 @@ impl From<&RunSummary> for RunSummaryDoc {
             ledger_relative_error: r.ledger_relative_error,
             impacts: r.impacts,
             solver: (&r.solver).into(),
+            first_harmonic_x_m: r.first_harmonic_x_m,
         }
     }
 }
@@ -134,6 +139,7 @@ impl From<&RunSummaryDoc> for RunSummary {
             ledger_relative_error: r.ledger_relative_error,
             solver: (&r.solver).into(),
             impacts: r.impacts,
+            first_harmonic_x_m: r.first_harmonic_x_m,
         }
     }
 }
@@ -325,6 +331,17 @@ pub struct SweepPointDoc {
     pub standard_rms_x_m: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub standard_gain: Option<f64>,
+    /// First-harmonic receptance X/F_x of the damped bar [m/N], ensemble mean of the members' complex values:
+    /// real and imaginary parts (the FRF's phase, which `gain` — an RMS ratio — does not carry).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub receptance_real_m_n: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub receptance_imag_m_n: Option<f64>,
+    /// The same for the standard bar.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub standard_receptance_real_m_n: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub standard_receptance_imag_m_n: Option<f64>,
     pub max_ledger_error: f64,
     pub max_settling_spread: f64,
     pub contacts: u64,
@@ -362,6 +379,10 @@ impl From<&FrfSweepOutput> for FrfSweepResultDoc {
                     gain_all_modes: p.gain_all_modes_mean,
                     standard_rms_x_m: p.standard_rms_x_m,
                     standard_gain: p.standard_gain,
+                    receptance_real_m_n: p.receptance_m_per_n.map(|g| g.re),
+                    receptance_imag_m_n: p.receptance_m_per_n.map(|g| g.im),
+                    standard_receptance_real_m_n: p.standard_receptance_m_per_n.map(|g| g.re),
+                    standard_receptance_imag_m_n: p.standard_receptance_m_per_n.map(|g| g.im),
                     max_ledger_error: p.max_ledger_error,
                     max_settling_spread: p.max_settling_spread,
                     contacts: p.contacts,

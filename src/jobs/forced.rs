@@ -15,6 +15,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use rustfft::num_complex::Complex64;
 
 use super::JobError;
 use super::impact::{BuiltSystem, DamperSpec, build, initial_state};
@@ -163,12 +164,16 @@ pub struct RunSummary {
     pub ledger_relative_error: f64,
     pub solver: SolverStats,
     pub impacts: u64,
+    /// X's first harmonic at the forcing frequency, `[cos, sin]` amplitudes [m] (see
+    /// [`SimOutput::first_harmonic_tip_m`]); `None` when the run could not resolve it.
+    pub first_harmonic_x_m: Option<[f64; 2]>,
 }
 
 impl RunSummary {
     fn of(o: &SimOutput) -> Self {
         RunSummary {
             rms_tip_m: o.rms_tip_m,
+            first_harmonic_x_m: o.first_harmonic_tip_m.map(|h| h[0]),
             window_rms_x_m: o.window_rms_x_m.clone(),
             ledger_relative_error: o.ledger.balance_relative_error,
             solver: o.solver,
@@ -434,6 +439,12 @@ pub struct SweepPoint {
     pub gain_all_modes_mean: Option<f64>,
     pub standard_rms_x_m: Option<f64>,
     pub standard_gain: Option<f64>,
+    /// First-harmonic receptance X/F_x [m/N] of the damped bar, ensemble mean, as (real, imaginary): the force is
+    /// F_x sin ωt, the tip's first harmonic a cos ωt + b sin ωt, so G = (b + i a)/F_x. `None` without a damper or
+    /// when a member could not resolve the harmonic.
+    pub receptance_m_per_n: Option<Complex64>,
+    /// The same for the standard bar.
+    pub standard_receptance_m_per_n: Option<Complex64>,
     pub max_ledger_error: f64,
     pub max_settling_spread: f64,
     pub contacts: u64,
@@ -482,6 +493,10 @@ pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOut
         let ys: Vec<f64> = damped.iter().map(|d| d.run.rms_tip_m[1]).collect();
         let gs: Vec<f64> = xs.iter().map(|x| g_of(*x)).collect();
         let ratio = job.frequency_ratios[p];
+        let receptance = |r: &RunSummary| {
+            r.first_harmonic_x_m.filter(|_| setup.force_x_n != 0.0).map(|[a, b]| Complex64::new(b, a) / setup.force_x_n)
+        };
+        let member_receptances: Option<Vec<Complex64>> = damped.iter().map(|d| receptance(&d.run)).collect();
         points.push(SweepPoint {
             frequency_ratio: ratio,
             frequency_hz: ratio * built.omega1_rad_s / (2.0 * std::f64::consts::PI),
@@ -491,6 +506,10 @@ pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOut
             gain_all_modes_mean: (!xs.is_empty() && st_all > 0.0).then(|| 2f64.sqrt() * Stats::of(&xs).mean / st_all),
             standard_rms_x_m: std_part.map(|s| s.run.rms_tip_m[0]),
             standard_gain: std_part.map(|s| g_of(s.run.rms_tip_m[0])),
+            receptance_m_per_n: member_receptances
+                .filter(|g| !g.is_empty())
+                .map(|g| g.iter().sum::<Complex64>() / g.len() as f64),
+            standard_receptance_m_per_n: std_part.and_then(|s| receptance(&s.run)),
             max_ledger_error: chunk.iter().map(|c| c.run.ledger_relative_error).fold(0.0, f64::max),
             max_settling_spread: chunk.iter().map(|c| c.run.settling_spread()).fold(0.0, f64::max),
             contacts: chunk.iter().map(|c| c.run.solver.contacts).sum(),
@@ -557,6 +576,44 @@ mod tests {
         assert!((p.zeta_eq / zeta - 1.0).abs() < 1e-9);
         assert!((p.half_power_zeta.unwrap() / zeta - 1.0).abs() < 0.01);
         assert!((p.frequency_ratio - (1.0 - 2.0 * zeta * zeta).sqrt()).abs() < 1e-9);
+    }
+
+    /// The standard bar is linear: its swept first-harmonic receptance is the modal sum
+    /// Σ Φ_k(tip)² / (ω_k² − Ω² + 2iζ_k ω_k Ω), phase included, once the start-up transient has died out.
+    #[test]
+    fn the_standard_bars_swept_receptance_is_the_modal_sum() {
+        let zeta = [0.05, 0.05];
+        let setup = ImpactSetup {
+            bar: BoringBar::thesis(0.112, 4.25e10),
+            modes: 2,
+            modal_damping: zeta.to_vec(),
+            damper: None,
+            force_x_n: 1.78,
+            force_y_n: 0.0,
+            // 60 periods at ζ = 0.05 leave exp(−2π·0.05·60) ≈ 6e−9 of the transient
+            simulation: SimulationSettings { transient_periods: 60.0, measured_periods: 20.0, ..Default::default() },
+            ensemble: 1,
+            seed: 1,
+        };
+        let ratios = vec![0.5, 0.95, 1.0, 1.4];
+        let job = FrfSweepJob::new(setup.clone(), ratios.clone(), true).unwrap();
+        let out = run_sweep(&job, &crate::physics::NoProgress, &crate::physics::NeverCancel).unwrap();
+        let built = build(&setup.bar, setup.modes, &setup.modal_damping, None).unwrap();
+        for (p, r) in out.points.iter().zip(&ratios) {
+            let w = r * built.omega1_rad_s;
+            let exact: Complex64 = built
+                .system
+                .modes
+                .iter()
+                .zip(zeta)
+                .map(|(m, z)| {
+                    let wk = m.omega_rad_s;
+                    m.phi_tip * m.phi_tip / Complex64::new(wk * wk - w * w, 2.0 * z * wk * w)
+                })
+                .sum();
+            let g = p.standard_receptance_m_per_n.expect("resolved");
+            assert!((g - exact).norm() / exact.norm() < 1e-4, "ratio {r}: {g} vs {exact}");
+        }
     }
 
     #[test]

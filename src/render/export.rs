@@ -434,6 +434,10 @@ fn sweep_table(s: &FrfSweepResultDoc) -> Table {
             "rms_y_mean_m",
             "standard_gain",
             "standard_rms_x_m",
+            "receptance_real_m_n",
+            "receptance_imag_m_n",
+            "standard_receptance_real_m_n",
+            "standard_receptance_imag_m_n",
             "contacts",
             "max_ledger_error",
         ]),
@@ -452,6 +456,10 @@ fn sweep_table(s: &FrfSweepResultDoc) -> Table {
                     stat(&p.rms_y_m, |g| g.mean),
                     p.standard_gain,
                     p.standard_rms_x_m,
+                    p.receptance_real_m_n,
+                    p.receptance_imag_m_n,
+                    p.standard_receptance_real_m_n,
+                    p.standard_receptance_imag_m_n,
                     p.contacts,
                     p.max_ledger_error
                 ]
@@ -502,6 +510,33 @@ pub(super) fn frf_of(doc: &JobResultDoc) -> Result<FrfExport, String> {
             ))
         }
         JobResultDoc::FrfSweep(s) => {
+            // the first-harmonic receptance (damped bar's ensemble mean, else the standard bar's) when every point
+            // has it; results stored before it was computed fall back to the RMS gain
+            let damped = s.points.first().is_some_and(|p| p.gain.is_some());
+            let complex: Option<Vec<Complex64>> = s
+                .points
+                .iter()
+                .map(|p| {
+                    let (re, im) = if damped {
+                        (p.receptance_real_m_n, p.receptance_imag_m_n)
+                    } else {
+                        (p.standard_receptance_real_m_n, p.standard_receptance_imag_m_n)
+                    };
+                    Some(Complex64::new(re?, im?))
+                })
+                .collect();
+            if let Some(values) = complex.filter(|v| !v.is_empty()) {
+                let title = format!(
+                    "boresim frf_sweep first-harmonic tip receptance X/F_x, {}",
+                    if damped {
+                        format!("impact-damper bar, mean of {} members", s.ensemble)
+                    } else {
+                        "standard bar".into()
+                    }
+                );
+                let frequency_hz = s.points.iter().map(|p| p.frequency_hz).collect();
+                return Ok(FrfExport::Complex(Frf { frequency_hz, values, kind: FrfKind::Receptance }, title));
+            }
             let pts: Vec<(f64, f64)> = s
                 .points
                 .iter()
@@ -525,9 +560,9 @@ pub(super) fn cutpro(doc: &JobResultDoc) -> Result<Vec<u8>, RenderError> {
     match frf_of(doc).map_err(RenderError::NotAvailable)? {
         FrfExport::Complex(frf, title) => Ok(write_cutpro_frf(&frf, &title)?.into_bytes()),
         FrfExport::Magnitude { .. } => Err(RenderError::NotAvailable(
-            "a swept FRF of the impact-damper bar is a magnitude (|X|/X_static per frequency, no phase); CutPro's \
-             .frf needs a complex receptance, and a magnitude written as one would be read as zero phase — take \
-             format=uff58 (real-valued) or format=csv"
+            "this sweep result was stored without its first-harmonic receptance (an older result: |X|/X_static per \
+             frequency, no phase); CutPro's .frf needs a complex receptance, and a magnitude written as one would be \
+             read as zero phase — run the sweep again, or take format=uff58 (real-valued) or format=csv"
                 .into(),
         )),
     }

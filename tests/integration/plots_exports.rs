@@ -1,7 +1,7 @@
 //! Plots and exports of every result kind over HTTP (issue 13): each plot a result lists is well-formed SVG with
 //! axis titles that carry a unit, the CLI's `--plots-dir` writes the same files, every export downloads with its
-//! file name, CSV tables parse, and the modal receptance's `.frf` and UFF 58 (and a sweep's UFF 58) read back by
-//! boresim's own readers equal the result document to 1e-12.
+//! file name, CSV tables parse, and the `.frf` and UFF 58 of the modal receptance and of a sweep's first-harmonic
+//! receptance read back by boresim's own readers equal the result document to 1e-12.
 
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -239,22 +239,29 @@ async fn every_kind_has_plots_and_exports() {
             close(back.frequency_hz[i], f[i]) && close(back.values[i].re, re[i]) && close(back.values[i].im, im[i])
         );
     }
-    // the sweep: UFF 58 of its gain (real); no .frf (a magnitude is not a complex receptance)
+    // the sweep: its first-harmonic receptance (damped bar, ensemble mean) as .frf and UFF 58
     let (sweep_id, _) = &by_kind["frf_sweep"];
     let result = s.get_json(&format!("/v1/jobs/{sweep_id}/result")).await;
-    let uff = s.get(&format!("/v1/jobs/{sweep_id}/result?format=uff58")).await.bytes().await.unwrap();
-    let sets = boresim::formats::uff::read_uff58(&uff, &Limits::default()).unwrap();
-    let boresim::formats::uff::UffValues::Real(gain) = &sets[0].values else { panic!("a real dataset") };
     let points = result["points"].as_array().unwrap();
-    assert_eq!(gain.len(), points.len());
-    for (g, p) in gain.iter().zip(points) {
-        assert!(close(*g, p["gain"]["mean"].as_f64().unwrap()));
-        let hz = p["frequency_hz"].as_f64().unwrap();
-        assert!(sets[0].abscissa_values.iter().any(|x| close(*x, hz)));
+    let num = |p: &Value, k: &str| p[k].as_f64().unwrap_or_else(|| panic!("{k} in {p}"));
+    let text = s.get(&format!("/v1/jobs/{sweep_id}/result?format=frf")).await.text().await.unwrap();
+    let from_frf = boresim::formats::cutpro_frf::read_cutpro_frf(&text, &Limits::default()).unwrap();
+    let uff = s.get(&format!("/v1/jobs/{sweep_id}/result?format=uff58")).await.bytes().await.unwrap();
+    let from_uff = boresim::formats::uff::read_uff58(&uff, &Limits::default()).unwrap()[0].to_frf().unwrap();
+    for back in [from_frf, from_uff] {
+        assert_eq!(back.frequency_hz.len(), points.len());
+        for (i, p) in points.iter().enumerate() {
+            assert!(close(back.frequency_hz[i], num(p, "frequency_hz")));
+            assert!(close(back.values[i].re, num(p, "receptance_real_m_n")));
+            assert!(close(back.values[i].im, num(p, "receptance_imag_m_n")));
+            // the first harmonic's magnitude is the RMS gain's up to the higher harmonics impacts add: within 15 %
+            let force_n = sweep_doc()["excitation"]["force_x_n"].as_f64().unwrap();
+            let static_m_per_n = num(&result["model"], "static_mode1_deflection_m").abs() / force_n;
+            let g = back.values[i].norm() / static_m_per_n;
+            let rms_gain = num(&p["gain"], "mean");
+            assert!((g / rms_gain - 1.0).abs() < 0.15, "point {i}: |G|/static {g} vs RMS gain {rms_gain}");
+        }
     }
-    let r = s.get(&format!("/v1/jobs/{sweep_id}/result?format=frf")).await;
-    assert_eq!(r.status(), 400);
-    assert!(r.text().await.unwrap().contains("complex receptance"));
     // bad parameters are problems naming them
     for (q, what) in [("format=xls", "format"), ("format=csv&table=nope", "nope"), ("table=modes", "table")] {
         let r = s.get(&format!("/v1/jobs/{modal_id}/result?{q}")).await;

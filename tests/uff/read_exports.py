@@ -4,7 +4,8 @@ Usage: python read_exports.py DIR   (DIR holds modal.json + modal.uff and sweep.
 `boresim run JOB --format uff58` and `boresim run JOB`; tests/uff/run.sh makes them)
 
 modal: a complex receptance (function type 4), abscissa = result frf.frequency_hz, data = real_m_n + i imag_m_n;
-sweep: a real-valued gain, abscissa = points[].frequency_hz, data = points[].gain.mean. Equal to 1e-12 relative.
+sweep: a complex first-harmonic receptance, abscissa = points[].frequency_hz, data = points[].receptance_real_m_n
++ i receptance_imag_m_n (the damped bar's ensemble mean). Equal to 1e-12 relative.
 """
 import json
 import os
@@ -40,8 +41,12 @@ def main(d):
     pts = sweep["points"]
     if not close(s["x"], [p["frequency_hz"] for p in pts]):
         failures.append("sweep: frequencies differ")
-    if np.iscomplexobj(s["data"]) or not close(s["data"], [p["gain"]["mean"] for p in pts]):
-        failures.append("sweep: gains differ")
+    data = np.asarray(s["data"])
+    if s["func_type"] != 4 or not np.iscomplexobj(data):
+        failures.append(f"sweep: function type {s['func_type']} with {data.dtype} data, not a complex FRF")
+    elif not (close(data.real, [p["receptance_real_m_n"] for p in pts])
+              and close(data.imag, [p["receptance_imag_m_n"] for p in pts])):
+        failures.append("sweep: receptance values differ")
     for f in failures:
         print("FAIL", f)
     print(f"pyuff read boresim's exports: modal {len(frf['frequency_hz'])} points, sweep {len(pts)} points, "

@@ -118,7 +118,7 @@ pub fn simulate(
         margin: 2.0 * c * c * 1e-5,
         stats: SolverStats { min_step_s: f64::INFINITY, ..SolverStats::default() },
         ball_acc: vec![BallAcc::default(); nb],
-        sampler: Sampler::new(s, nb),
+        sampler: Sampler::new(s, nb, exc.harmonics.first().map(|h| h.omega_rad_s)),
         h_contact: 0.0,
         stepper: Dopri5::default(),
         atol_q: s.rtol * c / phi_max.max(1e-12),
@@ -677,6 +677,7 @@ impl Sim<'_> {
         Ok(SimOutput {
             rms_tip_m: rms,
             window_rms_x_m: window_rms,
+            first_harmonic_tip_m: self.sampler.first_harmonic(),
             t_s: std::mem::take(&mut self.sampler.t),
             tip_m: std::mem::take(&mut self.sampler.tip),
             ball_rel_m: std::mem::take(&mut self.sampler.rel),

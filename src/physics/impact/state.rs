@@ -123,6 +123,10 @@ pub struct SimOutput {
     pub rms_tip_m: [f64; 2],
     /// RMS of X over each of `windows` equal parts of the measured window [m].
     pub window_rms_x_m: Vec<f64>,
+    /// First-harmonic tip response at the first harmonic force's ω over the measured window, per axis (X, Y) the
+    /// `[cos, sin]` amplitudes [m] of the least-squares fit tip ≈ c0 + a cos ωt + b sin ωt; `None` without a
+    /// harmonic force or when the window is too short to resolve ω.
+    pub first_harmonic_tip_m: Option<[[f64; 2]; 2]>,
     /// Decimated time series: t, tip x, tip y.
     pub t_s: Vec<f64>,
     pub tip_m: [Vec<f64>; 2],

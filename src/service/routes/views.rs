@@ -112,10 +112,10 @@ fn attachment(resp: &mut Response, content_type: &'static str, name: &str) {
 /// Without `format` the result document (JSON). With `format`, a file to open elsewhere, named by
 /// `Content-Disposition` (`boresim-<kind>-<id>.<suffix>`): `json` the document; `csv` one table of it (`table`,
 /// default the first; `GET …/exports` lists them: FRF points, lobes and envelope, map cells, modes, analysis
-/// tables); `frf` the CutPro text of a complex receptance (a `modal` result with `frf`); `uff58` a UFF 58 dataset
-/// of the result's FRF (the modal receptance, or a sweep's gain as real values). **400** naming `format` for a
-/// format the result does not offer (a sweep has no phase, so no `.frf`), **404** for an unknown table, **409**
-/// while the job has no result.
+/// tables); `frf` the CutPro text of a complex receptance (a `modal` result with `frf`, or a sweep's first-harmonic
+/// tip receptance); `uff58` a UFF 58b dataset of the same receptance. **400** naming `format` for a format the
+/// result does not offer (e.g. `frf` of a stability result), **404** for an unknown table, **409** while the job
+/// has no result.
 #[utoipa::path(get, path = "/v1/jobs/{id}/result", tag = "jobs", operation_id = "get_job_result",
     params(("id" = Uuid, Path, description = "Job id"),
         ("format" = Option<ExportFormatDoc>, Query, description = "Export format (default: the JSON document)"),
