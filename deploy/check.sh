@@ -27,6 +27,16 @@ cp deploy/stub-targets.sh "$copy/deploy/"
 (cd "$copy" && sh deploy/stub-targets.sh && CARGO_TARGET_DIR="$root/target" cargo check --locked --offline --quiet --bin boresim)
 echo "stub step: ok"
 
+echo "== Compose file"
+# no password in the file: PostgreSQL and boresim read theirs from secret files
+if grep -nE 'POSTGRES_PASSWORD:|BORESIM_DATABASE_URL:|://[^/@ ]+:[^/@ ]+@' deploy/docker-compose.yml; then
+  echo "deploy/docker-compose.yml: a password in plain text (use the secret files)" >&2
+  exit 1
+fi
+grep -q 'POSTGRES_PASSWORD_FILE' deploy/docker-compose.yml && grep -q 'BORESIM_DATABASE_URL_FILE' deploy/docker-compose.yml \
+  || { echo "deploy/docker-compose.yml: the secret files are not wired" >&2; exit 1; }
+echo "compose: ok"
+
 echo "== Kubernetes manifests"
 venv=target/deploy-venv
 if [ ! -x "$venv/bin/kubernetes-validate" ]; then

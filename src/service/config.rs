@@ -23,6 +23,29 @@ pub struct StoreArgs {
     /// `--data-dir`. (Deliberately not `DATABASE_URL`, which would reach sqlx at build time.)
     #[arg(long = "database", env = "BORESIM_DATABASE_URL", hide_env_values = true)]
     pub database_url: Option<String>,
+    /// A file holding the database URL (a Docker/Compose or Kubernetes secret), so the password stays out of the
+    /// environment and the process list; trailing whitespace is ignored. Conflicts with `--database`.
+    #[arg(long = "database-file", env = "BORESIM_DATABASE_URL_FILE", conflicts_with = "database_url")]
+    pub database_url_file: Option<PathBuf>,
+}
+
+impl StoreArgs {
+    /// The database URL: `--database`, else the contents of `--database-file`, else `None` (embedded SQLite).
+    pub fn resolved_database_url(&self) -> Result<Option<String>, String> {
+        if let Some(url) = &self.database_url {
+            return Ok(Some(url.clone()));
+        }
+        let Some(path) = &self.database_url_file else {
+            return Ok(None);
+        };
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("reading the database URL file {}: {e}", path.display()))?;
+        let url = text.trim();
+        if url.is_empty() {
+            return Err(format!("the database URL file {} is empty", path.display()));
+        }
+        Ok(Some(url.to_string()))
+    }
 }
 
 /// How this process works on the queue.
@@ -211,5 +234,30 @@ mod tests {
         assert_eq!(a.worker.worker_threads, 3);
         assert_eq!(a.store.data_dir, PathBuf::from("./data"));
         assert!(ServeArgs::from_args(["--max-queue", "x"]).is_err());
+    }
+
+    /// A secret file holds the URL (with the password) instead of the environment; an empty or missing file is
+    /// an error naming the file, and giving both forms is refused.
+    #[test]
+    fn the_database_url_can_come_from_a_secret_file() {
+        let dir = std::env::temp_dir().join(format!("boresim-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("url");
+        std::fs::write(&file, "postgres://u:secret@db:5432/b\n").unwrap();
+        let path = file.to_str().unwrap();
+        let a = ServeArgs::from_args(["--database-file", path]).unwrap();
+        assert_eq!(a.store.resolved_database_url().unwrap().as_deref(), Some("postgres://u:secret@db:5432/b"));
+        std::fs::write(&file, "  \n").unwrap();
+        let e = ServeArgs::from_args(["--database-file", path]).unwrap().store.resolved_database_url().unwrap_err();
+        assert!(e.contains("is empty") && e.contains(path), "{e}");
+        let missing = dir.join("absent");
+        let e = ServeArgs::from_args(["--database-file", missing.to_str().unwrap()])
+            .unwrap()
+            .store
+            .resolved_database_url()
+            .unwrap_err();
+        assert!(e.contains("absent"), "{e}");
+        assert!(ServeArgs::from_args(["--database", "sqlite:x", "--database-file", path]).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -93,7 +93,8 @@ pub async fn spawn(args: ServeArgs) -> Result<Server, ServiceError> {
     if !(args.sync_timeout_secs > 0.0 && args.worker.lease_secs > 0.0) {
         return Err(ServiceError::Config("timeouts and leases must be > 0".into()));
     }
-    let store: Arc<dyn Store> = Arc::from(store::open(args.store.database_url.as_deref(), &args.store.data_dir).await?);
+    let database_url = args.store.resolved_database_url().map_err(ServiceError::Config)?;
+    let store: Arc<dyn Store> = Arc::from(store::open(database_url.as_deref(), &args.store.data_dir).await?);
     if store.backend() == Backend::Sqlite {
         // this server is the only user of its SQLite file: what is marked running was running in a previous
         // process of it, which is gone (crash, kill -9, power loss)
@@ -135,7 +136,7 @@ pub async fn spawn(args: ServeArgs) -> Result<Server, ServiceError> {
         .await
         .map_err(|source| ServiceError::Bind { addr: args.addr, source })?;
     let addr = listener.local_addr().map_err(ServiceError::Serve)?;
-    tracing::info!(%addr, backend = ?args.store.database_url.as_deref().map(store::redact_url), "listening");
+    tracing::info!(%addr, backend = ?database_url.as_deref().map(store::redact_url), "listening");
     let (tx, rx) = oneshot::channel::<()>();
     let grace = args.worker.grace();
     let task = tokio::spawn(async move {
@@ -169,8 +170,7 @@ fn app(state: AppState, args: &ServeArgs) -> Router {
     let router = api
         .route("/openapi.json", get(ops::openapi_json))
         .route("/", get(page::index))
-        .route("/assets/app.js", get(page::app_js))
-        .route("/assets/style.css", get(page::style_css))
+        .route("/assets/{name}", get(page::asset_named))
         .method_not_allowed_fallback(method_not_allowed)
         .fallback(not_found)
         .with_state(state)
@@ -222,7 +222,8 @@ fn cors_layer(origins: &[String]) -> Option<CorsLayer> {
 
 /// `boresim worker`: compute jobs from a shared PostgreSQL queue until `signal`, then shut down gracefully.
 pub async fn run_worker(args: WorkerCmdArgs, signal: impl Future<Output = ()>) -> Result<(), ServiceError> {
-    let store: Arc<dyn Store> = Arc::from(store::open(args.store.database_url.as_deref(), &args.store.data_dir).await?);
+    let database_url = args.store.resolved_database_url().map_err(ServiceError::Config)?;
+    let store: Arc<dyn Store> = Arc::from(store::open(database_url.as_deref(), &args.store.data_dir).await?);
     if store.backend() != Backend::Postgres {
         return Err(ServiceError::Config(
             "`boresim worker` needs a shared PostgreSQL queue (--database postgres://…); \

@@ -291,3 +291,39 @@ async fn safe_depth_plot_on_request() {
     assert_eq!(r.status(), 400);
     s.stop().await;
 }
+
+/// `GET /` is the page; every script and style sheet it names is served embedded with its content type and a
+/// content-security policy; a name that is not an asset is a 404 problem (no path reaches the file system).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_page_and_its_assets_are_served() {
+    let db = TestDb::new(Backend::Sqlite).await;
+    let s = TestServer::start(&db, &[]).await;
+    let r = s.get("/").await;
+    assert_eq!(r.status(), 200);
+    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
+    let html = r.text().await.unwrap();
+    let mut assets = Vec::new();
+    for attr in ["src=\"/assets/", "href=\"/assets/"] {
+        for (i, _) in html.match_indices(attr) {
+            let rest = &html[i + attr.len() - "/assets/".len()..];
+            assets.push(rest[..rest.find('"').unwrap()].to_string());
+        }
+    }
+    assert!(assets.iter().filter(|a| a.ends_with(".js")).count() >= 2, "{assets:?}");
+    assert!(assets.iter().any(|a| a.ends_with(".css")), "{assets:?}");
+    for a in &assets {
+        let r = s.get(a).await;
+        assert_eq!(r.status(), 200, "{a}");
+        let ct = r.headers()["content-type"].to_str().unwrap().to_string();
+        let want = if a.ends_with(".js") { "text/javascript" } else { "text/css" };
+        assert!(ct.starts_with(want), "{a}: {ct}");
+        assert!(r.headers().contains_key("content-security-policy"), "{a}");
+        assert!(!r.text().await.unwrap().is_empty(), "{a}");
+    }
+    for bad in ["/assets/nope.js", "/assets/..%2FCargo.toml", "/assets/index.html"] {
+        let r = s.get(bad).await;
+        assert_eq!(r.status(), 404, "{bad}");
+        assert!(r.headers()["content-type"].to_str().unwrap().starts_with("application/problem+json"), "{bad}");
+    }
+    s.stop().await;
+}
