@@ -249,10 +249,13 @@ async fn safe_depth_answers_caches_the_damper_and_names_bad_cutting_data() {
     assert_eq!(done["status"], json!("succeeded"), "{done}");
     let sweep = s.get_json(&format!("/v1/jobs/{job}/result")).await;
     let zeta = sweep["peak"]["zeta_eq"].as_f64().unwrap();
-    // the plot route on a result without plots, an unknown job and a bad name
+    // the plot route: the sweep's own plot, a plot it does not have, an unknown job and a bad name
     let r = s.get(&format!("/v1/jobs/{job}/plots/frf")).await;
+    assert_eq!(r.status().as_u16(), 200);
+    assert!(r.text().await.unwrap().contains("<svg"));
+    let r = s.get(&format!("/v1/jobs/{job}/plots/lobes")).await;
     assert_eq!(r.status().as_u16(), 404);
-    assert!(r.text().await.unwrap().contains("has no plots"));
+    assert!(r.text().await.unwrap().contains("frf"), "the 404 lists the plots the result has");
     assert_eq!(s.get("/v1/jobs/01a27007-8937-743c-9beb-1d58f9c54b6c/plots/frf").await.status().as_u16(), 404);
     assert_eq!(s.get(&format!("/v1/jobs/{job}/plots/Bad-Name")).await.status().as_u16(), 400);
 
