@@ -29,7 +29,8 @@ echo "stub step: ok"
 
 echo "== Compose file"
 # no password in the file: PostgreSQL and boresim read theirs from secret files
-if grep -nE 'POSTGRES_PASSWORD:|BORESIM_DATABASE_URL:|://[^/@ ]+:[^/@ ]+@' deploy/docker-compose.yml; then
+# (comment lines are skipped: the file's header shows how to make the secret files)
+if grep -vE '^[[:space:]]*#' deploy/docker-compose.yml | grep -nE 'POSTGRES_PASSWORD:|BORESIM_DATABASE_URL:|://[^/@ ]+:[^/@ ]+@'; then
   echo "deploy/docker-compose.yml: a password in plain text (use the secret files)" >&2
   exit 1
 fi
