@@ -8,7 +8,9 @@ use super::forced::{DamperDoc, ExcitationDoc, FrfSweepJobDoc, RatioRangeDoc, Sim
 use super::{DtoError, JobDocument};
 use crate::jobs::forced::FrfSweepJob;
 use crate::jobs::stability::{ModeSource, StabilityJob, StabilityOutput};
-use crate::physics::stability::{BetterSpeedKind, Mode, SafeDepth, SafeDepthQuery, SpeedRange, rpm_from_cutting_speed};
+use crate::physics::stability::{
+    BetterSpeedKind, EnvelopePoint, Mode, SafeDepth, SafeDepthQuery, SpeedRange, rpm_from_cutting_speed,
+};
 
 /// A measured (tap-test) or given mode at the tool point.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
@@ -422,6 +424,17 @@ pub struct EnvelopePointDoc {
     pub lobe_index: u32,
 }
 
+impl From<&EnvelopePoint> for EnvelopePointDoc {
+    fn from(p: &EnvelopePoint) -> Self {
+        EnvelopePointDoc {
+            spindle_speed_rpm: p.spindle_speed_rpm,
+            depth_m: p.depth_m,
+            chatter_frequency_hz: p.chatter_frequency_hz,
+            lobe_index: p.lobe_index,
+        }
+    }
+}
+
 /// Result of a `stability` job.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct StabilityResultDoc {
@@ -481,16 +494,7 @@ impl From<&StabilityOutput> for StabilityResultDoc {
                         .collect(),
                 })
                 .collect(),
-            envelope: d
-                .envelope
-                .iter()
-                .map(|p| EnvelopePointDoc {
-                    spindle_speed_rpm: p.spindle_speed_rpm,
-                    depth_m: p.depth_m,
-                    chatter_frequency_hz: p.chatter_frequency_hz,
-                    lobe_index: p.lobe_index,
-                })
-                .collect(),
+            envelope: d.envelope.iter().map(EnvelopePointDoc::from).collect(),
             modes: modes_doc(&o.modes),
             zeta_eq: o.zeta_eq.map(|z| z.value),
             zeta_eq_std: o.zeta_eq.and_then(|z| z.std),
@@ -538,16 +542,7 @@ pub struct SafeDepthResultDoc {
 impl SafeDepthResultDoc {
     /// The same answer with its envelope (the plot is drawn by the render layer from it).
     pub fn with_envelope(mut self, sd: &SafeDepth) -> Self {
-        self.envelope = sd
-            .envelope
-            .iter()
-            .map(|p| EnvelopePointDoc {
-                spindle_speed_rpm: p.spindle_speed_rpm,
-                depth_m: p.depth_m,
-                chatter_frequency_hz: p.chatter_frequency_hz,
-                lobe_index: p.lobe_index,
-            })
-            .collect();
+        self.envelope = sd.envelope.iter().map(EnvelopePointDoc::from).collect();
         self
     }
 

@@ -165,16 +165,21 @@ impl<S: Send + Sync> FromRequestParts<S> for ListParams {
 }
 
 /// Parse `status`, `kind`, `limit` and `cursor`; anything else, or a repeated parameter, is a 400.
-pub fn parse_list_query(query: &str) -> Result<ListParams, ApiError> {
+/// The `key=value` pairs of a query string, in order; a malformed string or a key given twice is a 400 naming it.
+pub fn unique_query_pairs(query: &str) -> Result<Vec<(String, String)>, ApiError> {
     let pairs: Vec<(String, String)> = serde_urlencoded::from_str(query)
         .map_err(|e| ApiError::bad_parameter("query", format!("not a valid query string: {e}")))?;
-    let mut out = ListParams { limit: DEFAULT_PAGE, ..ListParams::default() };
-    let mut seen: Vec<String> = Vec::new();
-    for (k, v) in pairs {
-        if seen.contains(&k) {
-            return Err(ApiError::bad_parameter(k, "given more than once"));
+    for (i, (k, _)) in pairs.iter().enumerate() {
+        if pairs[..i].iter().any(|(seen, _)| seen == k) {
+            return Err(ApiError::bad_parameter(k.clone(), "given more than once"));
         }
-        seen.push(k.clone());
+    }
+    Ok(pairs)
+}
+
+pub fn parse_list_query(query: &str) -> Result<ListParams, ApiError> {
+    let mut out = ListParams { limit: DEFAULT_PAGE, ..ListParams::default() };
+    for (k, v) in unique_query_pairs(query)? {
         match k.as_str() {
             "status" => {
                 out.status = Some(JobStatusKind::parse(&v).ok_or_else(|| {

@@ -67,15 +67,8 @@ pub struct ResultQuery {
 
 /// Parse `format` and `table`; anything else, or a repeated parameter, is a 400.
 pub fn parse_result_query(query: &str) -> Result<ResultQuery, ApiError> {
-    let pairs: Vec<(String, String)> = serde_urlencoded::from_str(query)
-        .map_err(|e| ApiError::bad_parameter("query", format!("not a valid query string: {e}")))?;
     let mut out = ResultQuery::default();
-    let mut seen: Vec<String> = Vec::new();
-    for (k, v) in pairs {
-        if seen.contains(&k) {
-            return Err(ApiError::bad_parameter(k, "given more than once"));
-        }
-        seen.push(k.clone());
+    for (k, v) in crate::service::extract::unique_query_pairs(query)? {
         match k.as_str() {
             "format" => {
                 out.format = Some(ExportFormat::parse(&v).ok_or_else(|| {
