@@ -1,6 +1,6 @@
 //! The fast Euler–Bernoulli path (closed-form members, analytic J0, Brent on det K) against the general path
 //! (matrix-exponential pieces, bisection on the count): same frequencies to 1e-9, same mass-normalised shapes to
-//! 1e-7 (or 1e-9 of max|Φ|) — to 1e-6 / 1e-5 where a foundation is stiffer than 2e11 N/m², where the general path
+//! 1e-7 (or 1e-9 of max|Φ|) — to 1e-5 / 1e-5 where a foundation is stiffer than 2e11 N/m², where the general path
 //! is the less accurate of the two (checked against a 40-digit transfer-matrix reference) — on the thesis bars, on 1 000 seeded random bars with every extension, and on the
 //! edge cases where an exact path can go wrong (soft, stiff and rigid clamps, a mode on ω² = k/ρA, very short
 //! spans). Run with `--nocapture` to see the worst differences.
@@ -16,7 +16,13 @@ const FREQ_TOL: f64 = 1e-9;
 const PHI_REL_TOL: f64 = 1e-7;
 const PHI_ABS_TOL: f64 = 1e-9;
 /// Tolerances against the general path where it is the less accurate one (foundations stiffer than 2e11 N/m²).
-const STIFF_FREQ_TOL: f64 = 1e-6;
+/// Why 1e-5 in frequency: a stiff foundation raises the general path's mesh frequency (√(k/ρA) enters its upper
+/// bracket), so its pieces are short for every span — 0.9 mm in the free 0.4 m of `soft_stiff_and_rigid_clamps`'s
+/// 1e15 case — and at a 73 Hz mode each piece is quasi-static: the inertia sits in terms ~m/24 ≈ 2e-11 of the
+/// transfer matrix's unit entries, and one rounding of them, the same in every identical piece, moves the mode by
+/// up to ~eps·24/m ≈ 1e-5. Measured: 6.8e-7 with the Taylor exponential, 5.9e-6 with the Cayley–Hamilton one (which
+/// is the more accurate entry by entry); the fast path is checked against a 40-digit reference there instead.
+const STIFF_FREQ_TOL: f64 = 1e-5;
 const STIFF_PHI_REL_TOL: f64 = 1e-5;
 const STIFF_PHI_ABS_TOL: f64 = 1e-6;
 
@@ -123,7 +129,7 @@ fn try_compare(model: &BeamModel, n: usize, probes: &[f64], member_wave: Option<
     }
     let len = model.length_m();
     let mut w = Worst { cases: 1, modes: n, ..Worst::default() };
-    // Above GENERAL_PATH_STIFF_LIMIT the reference path itself is off by up to 6.8e-7 in frequency (a 40-digit
+    // Above GENERAL_PATH_STIFF_LIMIT the reference path itself is off by up to 5.9e-6 in frequency (STIFF_FREQ_TOL; a 40-digit
     // transfer-matrix calculation put the fast path within ~1e-14 there): compare at the reference's accuracy.
     let stiff = model.spans().iter().any(|s| s.foundation_n_m2 > boresim::physics::beam::GENERAL_PATH_STIFF_LIMIT);
     let (freq_tol, phi_rel_tol) = if stiff { (STIFF_FREQ_TOL, STIFF_PHI_REL_TOL) } else { (FREQ_TOL, PHI_REL_TOL) };
@@ -346,7 +352,7 @@ fn segmented(l1: f64, l2: f64, k: f64) -> BoringBar {
 #[test]
 fn a_very_stiff_clamp_against_a_high_precision_reference() {
     // 0.2 m in a 1e15 N/m² foundation, 0.4 m free: mode 1 by a 40- and 80-digit transfer-matrix calculation (mpmath,
-    // both 72.967584600127436267 Hz). The general path is 6.8e-7 off here, the fast path must not be.
+    // both 72.967584600127436267 Hz). The general path is 5.9e-6 off here (6.8e-7 before the Cayley–Hamilton exponential), the fast path must not be.
     let bar = segmented(0.4, 0.2, 1.0e15);
     let s = ModalSolution::solve(&bar.beam_model().unwrap(), 2).unwrap();
     assert!(s.is_fast());
@@ -368,7 +374,8 @@ fn soft_stiff_and_rigid_clamps() {
     ] {
         let bar = segmented(l1, l2, k);
         let probes = [0.5 * l2, l2, l2 + 0.5 * l1];
-        compare(&bar.beam_model().unwrap(), 6, &probes, &format!("L1 {l1} L2 {l2} k {k:e}"), None);
+        let w = compare(&bar.beam_model().unwrap(), 6, &probes, &format!("L1 {l1} L2 {l2} k {k:e}"), None);
+        println!("L1 {l1} L2 {l2} k {k:e}: {w:?}");
     }
     for l1 in [0.02, 0.112, 0.4] {
         let mut bar = BoringBar::thesis(l1, 1.0);

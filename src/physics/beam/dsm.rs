@@ -77,9 +77,7 @@ impl PieceProps {
 
     /// Scaled system matrix A_s for dy_s/dξ = A_s y_s, ξ = x/l, y_s = [w/l, θ, M l/EI, V l²/EI].
     pub fn scaled_system(&self, omega: f64, l: f64) -> Matrix4<f64> {
-        let phi = self.shear_flex * self.ei / (l * l);
-        let r = self.rho_i * omega * omega * l * l / self.ei;
-        let m = (self.rho_a * omega * omega - self.k) * l.powi(4) / self.ei;
+        let (phi, r, m) = self.scaled_parameters(omega, l);
         Matrix4::new(
             0.0, 1.0, 0.0, -phi, //
             0.0, 0.0, 1.0, 0.0, //
@@ -87,12 +85,61 @@ impl PieceProps {
             m, 0.0, 0.0, 0.0,
         )
     }
+
+    /// The entries (φ, r, m) of [`Self::scaled_system`]: shear, rotary inertia and net inertia–foundation terms.
+    fn scaled_parameters(&self, omega: f64, l: f64) -> (f64, f64, f64) {
+        let phi = self.shear_flex * self.ei / (l * l);
+        let r = self.rho_i * omega * omega * l * l / self.ei;
+        let m = (self.rho_a * omega * omega - self.k) * l.powi(4) / self.ei;
+        (phi, r, m)
+    }
+
+    /// exp(A_s · s) for the scaled system at (ω, l): the piece's transfer matrix from ξ = 0 to ξ = s.
+    pub(crate) fn transfer(&self, omega: f64, l: f64, s: f64) -> Matrix4<f64> {
+        let (phi, r, m) = self.scaled_parameters(omega, l);
+        // characteristic polynomial of A_s: λ⁴ + (mφ + r) λ² + m(φr − 1); of A_s·s: λ⁴ + p s² λ² + q s⁴
+        let (p, q) = (m * phi + r, m * (phi * r - 1.0));
+        let s2 = s * s;
+        expm_even(&(self.scaled_system(omega, l) * s), p * s2, q * s2 * s2)
+    }
 }
 
-/// exp(A) of a 4×4 matrix by scaling and squaring with a Taylor series.
-///
-/// Hand-written because it runs in the innermost loop of every eigenvalue search (nalgebra's generic Padé `exp`
-/// allocates); the pieces keep ‖A‖ small, so the series is short and exact to rounding (tested against nalgebra).
+/// exp(B) of a 4×4 matrix whose characteristic polynomial is even, λ⁴ + p λ² + q — every piece's system matrix
+/// (the beam equations are reversible in x). Cayley–Hamilton (B⁴ = −p B² − q I) reduces each power Bⁿ to the
+/// basis {I, B, B², B³}, so the exponential series is summed in four scalars and converges at the rate of B's
+/// spectral radius (the piece's wavenumber × length ≤ [`MAX_PIECE_WAVE`]), not of its norm (≥ 1 from the unit
+/// entries): no scaling and squaring, two 4×4 products instead of the ~20 of [`expm4`], which it replaces in the
+/// general path (the innermost loop of every count; `expm_even_matches_the_taylor_series` checks it against expm4).
+pub(crate) fn expm_even(b: &Matrix4<f64>, p: f64, q: f64) -> Matrix4<f64> {
+    // e: the coefficients of Bⁿ/n! in the basis; c: their running sum
+    let mut e = [1.0, 0.0, 0.0, 0.0];
+    let mut c = e;
+    for n in 1..=80 {
+        let inv = 1.0 / n as f64;
+        // B · (e0 I + e1 B + e2 B² + e3 B³) = e0 B + e1 B² + e2 B³ + e3 (−p B² − q I)
+        e = [-q * e[3] * inv, e[0] * inv, (e[1] - p * e[3]) * inv, e[2] * inv];
+        for (ck, ek) in c.iter_mut().zip(e) {
+            *ck += ek;
+        }
+        // every later term follows from this one (first-order recurrence), growing at most by e^ρ ≤ e^1.5 in sum
+        let e_max = e.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        let c_max = c.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        if e_max <= 1e-19 * c_max {
+            break;
+        }
+    }
+    let b2 = b * b;
+    let b3 = b2 * b;
+    let mut out = b3 * c[3] + b2 * c[2] + b * c[1];
+    for i in 0..4 {
+        out[(i, i)] += c[0];
+    }
+    out
+}
+
+/// exp(A) of a 4×4 matrix by scaling and squaring with a Taylor series: the reference [`expm_even`] is tested
+/// against (it was the general path's exponential until then; tested against nalgebra's Padé `exp`).
+#[cfg(test)]
 pub(crate) fn expm4(a: &Matrix4<f64>) -> Matrix4<f64> {
     let norm = a.iter().map(|x| x.abs()).fold(0.0, f64::max) * 4.0;
     let mut s = 0;
@@ -130,7 +177,7 @@ struct PieceMaps {
 }
 
 fn piece_maps(props: &PieceProps, omega: f64, l: f64) -> Result<PieceMaps, BeamError> {
-    let t = expm4(&props.scaled_system(omega, l));
+    let t = props.transfer(omega, l, 1.0);
     let t11 = t.fixed_view::<2, 2>(0, 0).into_owned();
     let t12 = t.fixed_view::<2, 2>(0, 2).into_owned();
     let t21 = t.fixed_view::<2, 2>(2, 0).into_owned();
@@ -196,7 +243,7 @@ pub(crate) struct PieceFieldMap {
 impl PieceFieldMap {
     pub fn new(props: &PieceProps, omega: f64, l: f64, xs: &[f64]) -> Result<Self, BeamError> {
         let maps = piece_maps(props, omega, l)?;
-        let transfer = xs.iter().map(|&x| expm4(&(props.scaled_system(omega, l) * (x / l)))).collect();
+        let transfer = xs.iter().map(|&x| props.transfer(omega, l, x / l)).collect();
         Ok(PieceFieldMap { maps, transfer, l, ei: props.ei })
     }
 
@@ -500,6 +547,31 @@ mod tests {
         let reference = a.exp();
         for (x, y) in mine.iter().zip(reference.iter()) {
             assert_relative_eq!(*x, *y, epsilon = 1e-13, max_relative = 1e-13);
+        }
+    }
+
+    /// The Cayley–Hamilton exponential against the scaled Taylor series on EB and Timoshenko pieces, both
+    /// branches (m > 0 oscillating, m < 0 under a stiff foundation), at full and partial piece length.
+    #[test]
+    fn expm_even_matches_the_taylor_series() {
+        let timo = PieceProps { ei: 568.0, rho_a: 1.289, rho_i: 3.9e-5, shear_flex: 1.1e-8, k: 0.0 };
+        let cases = [
+            (eb(568.0, 1.289, 0.0), 0.0, 0.02),
+            (eb(568.0, 1.289, 0.0), 9.0e3, 0.05),
+            (eb(568.0, 1.289, 4.25e10), 9.0e3, 0.004),
+            (eb(568.0, 1.289, 1.0e8), 2.0e4, 0.03),
+            (timo, 1.2e4, 0.03),
+            (PieceProps { k: 4.25e10, ..timo }, 3.0e4, 0.004),
+        ];
+        for (props, omega, l) in cases {
+            for s in [1.0, 0.5, 0.1127, 0.9] {
+                let reference = expm4(&(props.scaled_system(omega, l) * s));
+                let mine = props.transfer(omega, l, s);
+                let scale = reference.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+                for (x, y) in mine.iter().zip(reference.iter()) {
+                    assert!((x - y).abs() <= 1e-14 * scale, "{props:?} ω {omega} l {l} s {s}: {x} vs {y}");
+                }
+            }
         }
     }
 

@@ -39,7 +39,7 @@ pub(crate) const MAX_MEMBER_WAVE: f64 = 4.0;
 /// Winkler moduli [N/m²] of the class the fast path serves in production (see [`in_verified_class`]); a span
 /// without foundation (k = 0) is always in it.
 pub(crate) const VERIFIED_FOUNDATION: std::ops::RangeInclusive<f64> = 1.0e8..=1.0e15;
-/// Above this modulus [N/m²] the *general* path loses accuracy (1e-9 … 1.6e-7 in frequency against a 40-digit
+/// Above this modulus [N/m²] the *general* path loses accuracy (1e-9 … 5.9e-6 in frequency against a 40-digit
 /// transfer-matrix reference, where the fast path stays within ~1e-14): `tests/integration/modal_fast.rs` compares the two there
 /// at the general path's own accuracy instead of 1e-9.
 pub const GENERAL_PATH_STIFF_LIMIT: f64 = 2.0e11;
