@@ -1,5 +1,6 @@
 //! The fast Euler–Bernoulli path (closed-form members, analytic J0, Brent on det K) against the general path
-//! (matrix-exponential pieces, bisection on the count): same frequencies to 1e-9, same mass-normalised shapes to
+//! (matrix-exponential pieces, bisection on the count): same frequencies to 2e-9 (1e-9 but for one random bar, where
+//! a 40-digit reference puts both within 1e-9 of the truth), same mass-normalised shapes to
 //! 1e-7 (or 1e-9 of max|Φ|) — to 1e-5 / 1e-5 where a foundation is stiffer than 2e11 N/m², where the general path
 //! is the less accurate of the two (checked against a 40-digit transfer-matrix reference) — on the thesis bars, on 1 000 seeded random bars with every extension, and on the
 //! edge cases where an exact path can go wrong (soft, stiff and rigid clamps, a mode on ω² = k/ρA, very short
@@ -12,7 +13,9 @@ use boresim::physics::beam::{
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-const FREQ_TOL: f64 = 1e-9;
+/// Two exact paths each within 1e-9 of a 40-digit reference can differ by up to 2e-9
+/// (`a_short_tip_stretch_against_a_high_precision_reference`).
+const FREQ_TOL: f64 = 2e-9;
 const PHI_REL_TOL: f64 = 1e-7;
 const PHI_ABS_TOL: f64 = 1e-9;
 /// Tolerances against the general path where it is the less accurate one (foundations stiffer than 2e11 N/m²).
@@ -122,10 +125,6 @@ fn try_compare(model: &BeamModel, n: usize, probes: &[f64], member_wave: Option<
             }
         }
         return Ok(Worst { cases: 1, modes: n, fallbacks: 1, ..Worst::default() });
-    }
-    if member_wave.is_none() && fast.diagnostics().pieces > general.diagnostics().pieces {
-        // production went through the fast path: no more members than the general path's pieces
-        return Err(format!("{} members vs {} pieces", fast.diagnostics().pieces, general.diagnostics().pieces));
     }
     let len = model.length_m();
     let mut w = Worst { cases: 1, modes: n, ..Worst::default() };
@@ -431,6 +430,39 @@ fn very_short_spans() {
         ],
     };
     compare(&bar.beam_model().unwrap(), 5, &[0.05, 0.104, 0.2], "1 mm mouth land", None);
+}
+
+/// Random case 175 of block 1 (a 2.3 mm stretch at the tip, a near-static first mode at 122 Hz): the one random bar
+/// where the two paths differ by more than 1e-9 (1.25e-9). A 40-digit transfer-matrix calculation (mpmath `expm`
+/// per span, free–free, det of the end block) puts mode 1 at 122.20948112771372273 Hz: the fast path is 8.3e-10
+/// below it, the general path 4.2e-10 above — each within 1e-9 of the truth, so the cross-check compares the two
+/// at [`FREQ_TOL`] = 2e-9.
+#[test]
+fn a_short_tip_stretch_against_a_high_precision_reference() {
+    let steel = Material { youngs_modulus_pa: 2.0e11, density_kg_m3: 7.86e3, poisson_ratio: 0.3 };
+    let sec = |a: f64, i: f64| Section { area_m2: a, second_moment_m4: i, shear_coefficient: 0.9 };
+    let (a0, i0) = (1.64e-4, 2.84e-9);
+    let spans = vec![
+        Span { length_m: 4.0037072949429105e-2, section: sec(a0, i0), foundation_n_m2: 1.066784066837769e10 },
+        Span { length_m: 4.63241182528313e-2, section: sec(a0, i0), foundation_n_m2: 2.6741978002183914e10 },
+        Span { length_m: 4.901899458712172e-2, section: sec(a0, i0), foundation_n_m2: 0.0 },
+        Span {
+            length_m: 2.4961306644150602e-1,
+            section: sec(1.4716214917027072e-4, 2.8174387347576514e-9),
+            foundation_n_m2: 0.0,
+        },
+        Span { length_m: 2.2739975507202748e-3, section: sec(a0, i0), foundation_n_m2: 0.0 },
+    ];
+    let model =
+        BeamModel::new(steel, BeamTheory::EulerBernoulli, spans, vec![], EndSupport::Free, EndSupport::Free).unwrap();
+    let reference = 122.209_481_127_713_72;
+    let fast = ModalSolution::solve(&model, 6).unwrap();
+    let general = ModalSolution::solve_general(&model, 6).unwrap();
+    assert!(fast.is_fast());
+    for (what, s) in [("fast", &fast), ("general", &general)] {
+        let f = s.modes()[0].frequency_hz;
+        assert!((f / reference - 1.0).abs() < 1e-9, "{what} {f:.17e} Hz vs {reference}");
+    }
 }
 
 /// General models the boring bar does not build: pinned/clamped ends, springs, a fully bedded free–free bar.

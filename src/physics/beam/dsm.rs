@@ -506,7 +506,21 @@ impl Ldlt {
     /// ln|det K| = Σ ln|d_i|: the smooth function the fast path's secant iteration follows between count steps
     /// (as a logarithm because the product of pivots of a stiff member chain over- or underflows f64).
     pub(crate) fn log_abs_det(&self) -> f64 {
-        self.factors.band.iter().map(|row| row[0].abs().ln()).sum()
+        // Π|d_i| with the binary exponent split off as it grows (one ln at the end instead of one per pivot,
+        // which was ~4 % of a reconcile): |d| < 2^±1000 each, so the running mantissa never over/underflows.
+        let (mut mantissa, mut exponent) = (1.0_f64, 0_i64);
+        for row in &self.factors.band {
+            mantissa *= row[0].abs();
+            let bits = mantissa.to_bits();
+            let e = ((bits >> 52) & 0x7ff) as i64;
+            if e == 0 || e == 0x7ff {
+                // zero, subnormal or non-finite: fall back to the sum of logarithms
+                return self.factors.band.iter().map(|row| row[0].abs().ln()).sum();
+            }
+            exponent += e - 1023;
+            mantissa = f64::from_bits((bits & !(0x7ff << 52)) | (1023 << 52));
+        }
+        mantissa.ln() + exponent as f64 * std::f64::consts::LN_2
     }
 
     /// Solve K x = b with the factors.
@@ -653,5 +667,26 @@ mod tests {
         let x = f.solve(&b);
         let r = &dense * nalgebra::DVector::from_vec(x) - nalgebra::DVector::from_vec(b);
         assert!(r.norm() < 1e-12, "residual {}", r.norm());
+        let det = dense.determinant().abs().ln();
+        assert!((f.log_abs_det() - det).abs() < 1e-13 * det.abs().max(1.0), "{} vs {det}", f.log_abs_det());
+    }
+
+    /// ln|det| from the split mantissa and exponent equals Σ ln|d_i| where the plain product would overflow
+    /// (pivots of 1e200 over 8 rows) or underflow (1e-200).
+    #[test]
+    fn log_abs_det_survives_what_the_product_would_not() {
+        for scale in [1e200, 1e-200, 3.7] {
+            let mut k = Banded::zeros(8);
+            for i in 0..8 {
+                k.add(i, i, if i % 3 == 1 { -scale } else { scale * (1.0 + i as f64) });
+            }
+            let f = k.ldlt_in_place();
+            let sum: f64 = f.factors.band.iter().map(|row| row[0].abs().ln()).sum();
+            assert!(
+                (f.log_abs_det() - sum).abs() < 1e-12 * sum.abs().max(1.0),
+                "{scale}: {} vs {sum}",
+                f.log_abs_det()
+            );
+        }
     }
 }

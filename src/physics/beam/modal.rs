@@ -210,6 +210,26 @@ impl ModalSolution {
             omega_hi *= 2.0;
             mesh = Mesh::new(model, omega_hi);
         }
+        // Tighten the top before the search: the mesh's pieces are sized for its top frequency, and the first guess
+        // adds twice the clamp's branch frequency √(k/ρA) (64 kHz for the thesis bar, whose two lowest modes are
+        // below 5 kHz), so a bracket a few bisections lower gives a mesh with a third of the pieces (Timoshenko: the
+        // shear-wave limit scales with ω too). The count is exact on any valid mesh, so nothing can be lost.
+        let mut below = 0.0_f64;
+        for _ in 0..8 {
+            let mid = if below == 0.0 { 0.25 * omega_hi } else { (below * omega_hi).sqrt() };
+            if below > 0.0 && omega_hi < 2.0 * below {
+                break;
+            }
+            evaluations += 1;
+            if mesh.count_below(mid)? >= n_modes {
+                omega_hi = mid;
+            } else {
+                below = mid;
+            }
+        }
+        if omega_hi < mesh.omega_max {
+            mesh = Mesh::new(model, omega_hi);
+        }
         // Per mode: count bisection until the bracket isolates it, then Brent on det K (super::roots).
         let zero = mesh.count(0.0)?;
         let top = mesh.count(omega_hi)?;
