@@ -389,7 +389,7 @@ mod tests {
     fn closed_forms_match_the_matrix_exponential() {
         let (ei, rho_a, l) = (568.0, 1.289, 0.05);
         let props = |k: f64| PieceProps { ei, rho_a, rho_i: 0.0, shear_flex: 0.0, k };
-        // z values spanning every regime; expm4 is trustworthy for |z| up to ~100 (entries ≤ e^{3.2})
+        // z values spanning every regime; the piece exponential is trustworthy for |z| up to ~100 (entries ≤ e^{3.2})
         for &z in &[0.0, 1e-9, -1e-9, 0.5, -0.5, 5.06, 5.07, -5.06, -5.07, 20.0, -20.0, 60.0, -60.0, 150.0, 240.0] {
             // k large enough that every negative z is a real ω (ρAω² = k + z EI/l⁴ > 0)
             let k = 1.0e11;
