@@ -239,8 +239,10 @@ pub struct ImpactTiming {
 /// Hand-written classical RK4 on the scaled equation with a fixed step of 1e-4 (~35 k steps, well under a
 /// millisecond, once per law): the right-hand side is only C^1 at x = 0 (x^n), which an adaptive controller would
 /// chase for nothing; the end of contact (x back to 0, or the force reaching zero first for large χ) is located
-/// by cubic Hermite interpolation in the last step.
+/// by cubic Hermite interpolation in the last step ([`hermite`], [`illinois`]).
 pub fn hertz_type_impact_timing(chi: f64, n: f64) -> ImpactTiming {
+    use crate::physics::impact::free::illinois;
+    use crate::physics::impact::rk::hermite;
     let h = 1e-4;
     let acc = |x: f64, v: f64| -> f64 { if x <= 0.0 { 0.0 } else { -(x.powf(n) * (1.0 + chi * v)).max(0.0) } };
     let (mut t, mut x, mut v) = (0.0_f64, 0.0_f64, 1.0_f64);
@@ -255,28 +257,21 @@ pub fn hertz_type_impact_timing(chi: f64, n: f64) -> ImpactTiming {
         let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x, v + h * k3v));
         let x1 = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
         let v1 = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-        if x1 <= 0.0 || t > 1e3 {
-            // root of the cubic Hermite x(s) on [t, t + h] with x(0) = x > 0 ≥ x(1) = x1, by bisection
-            let (a0, a1) = (acc(x, v), acc(x1.max(0.0), v1));
-            let herm = |s: f64| {
-                let (h00, h10, h01, h11) = (
-                    2.0 * s.powi(3) - 3.0 * s * s + 1.0,
-                    s.powi(3) - 2.0 * s * s + s,
-                    -2.0 * s.powi(3) + 3.0 * s * s,
-                    s.powi(3) - s * s,
-                );
-                h00 * x + h10 * h * v + h01 * x1 + h11 * h * v1
+        if t >= 1e3 {
+            // no rebound within 1e3 scaled times (non-finite or nonsensical χ, n): nothing meaningful to return
+            let nan = f64::NAN;
+            return ImpactTiming {
+                rebound_ratio: nan,
+                duration_scaled: nan,
+                centroid_fraction: nan,
+                max_penetration_scaled: nan,
             };
-            let (mut lo, mut hi) = (0.0, 1.0);
-            for _ in 0..60 {
-                let m = 0.5 * (lo + hi);
-                if herm(m) > 0.0 {
-                    lo = m;
-                } else {
-                    hi = m;
-                }
-            }
-            let s = 0.5 * (lo + hi);
+        }
+        if x1 <= 0.0 {
+            // root of the step's cubic Hermite x(s), x(0) = x > 0 ≥ x(1) = x1, as the rise of −x (the impact solver's interpolant and
+            // root finder)
+            let (a0, a1) = (acc(x, v), acc(x1.max(0.0), v1));
+            let s = illinois(|s| -hermite(x, v, x1, v1, h, s), 0.0, 1.0, -x, -x1, 1e-15);
             let t_end = t + s * h;
             let v_end = v + (v1 - v) * s;
             let f_end = -(a0 + (a1 - a0) * s);
