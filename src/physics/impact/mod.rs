@@ -19,6 +19,7 @@ pub mod rk;
 mod sampler;
 pub mod sim;
 pub mod state;
+pub mod timing;
 
 pub use excitation::{Excitation, ForceSeries, HarmonicForce};
 pub use sim::{BallState, BallStats, EnergyLedger, InitialState, RunSettings, SimOutput, SolverStats, simulate};
