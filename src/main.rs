@@ -311,7 +311,7 @@ fn safe_depth(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Res
     bar.finish_and_clear();
     match result {
         Ok((sd, (modes, zeta))) => {
-            let doc = SafeDepthResultDoc::new(&sd, &modes, zeta.map(|z| z.value));
+            let doc = SafeDepthResultDoc::new(&sd, &modes, zeta);
             finite_or_fail(&doc)?;
             let json = serde_json::to_string_pretty(&doc).context("serialising the result")?;
             write_output(out, json)?;

@@ -14,6 +14,7 @@ pub use super::forced_result::{
 use crate::jobs::forced::{Drive, ForcedResponseJob, FrfSweepJob, ImpactSetup, SimulationSettings};
 use crate::jobs::impact::{DamperSpec, LawKind};
 use crate::jobs::modal::MAX_JOB_MODES;
+use crate::jobs::peak_search::PeakSearchPlan;
 use crate::physics::contact::HertzGeometry;
 use crate::physics::impact::ForceSeries;
 
@@ -166,6 +167,52 @@ pub struct RatioRangeDoc {
     pub count: usize,
 }
 
+/// How a sweep's peak search runs (defaults: 6 coarse points, resolution 0.0125, 2 members minimum, 2 % standard
+/// error).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PeakSearchDoc {
+    /// Ω/ω1 range searched.
+    pub from: f64,
+    pub to: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coarse_points: Option<usize>,
+    /// Ω/ω1 spacing around the maximum where halving stops.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_members: Option<usize>,
+    /// Target standard error of the mean |G| at the maximum, relative to it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative_standard_error: Option<f64>,
+}
+
+impl PeakSearchDoc {
+    /// The default search over [from, to].
+    pub fn over(from: f64, to: f64) -> Self {
+        PeakSearchDoc {
+            from,
+            to,
+            coarse_points: None,
+            resolution: None,
+            min_members: None,
+            relative_standard_error: None,
+        }
+    }
+
+    fn plan(&self, max_members: usize) -> PeakSearchPlan {
+        PeakSearchPlan {
+            from_ratio: self.from,
+            to_ratio: self.to,
+            coarse_points: self.coarse_points.unwrap_or(6),
+            resolution_ratio: self.resolution.unwrap_or(0.0125),
+            min_members: self.min_members.unwrap_or(2),
+            max_members,
+            relative_standard_error: self.relative_standard_error.unwrap_or(0.02),
+        }
+    }
+}
+
 /// `{"kind": "forced_response", ...}`: one excitation (harmonic or series) → time series, RMS, ledger, balls.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -219,9 +266,16 @@ pub struct FrfSweepJobDoc {
     /// … or an explicit list.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency_ratios: Option<Vec<f64>>,
-    /// Also run the standard bar at every point (default true; always without a damper).
-    #[serde(default = "default_true")]
-    pub include_standard: bool,
+    /// Also run the standard bar at every point (default true for a grid; always without a damper). A peak search
+    /// runs the damped bar only (absent or false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub include_standard: Option<bool>,
+    /// Locate the damped bar's resonance peak adaptively instead of a grid (instead of `frequency_ratio(s)`):
+    /// coarse points, the spacing halved around the maximum of the ensemble-mean |G|, members added there (up to
+    /// `ensemble`) until its standard error meets the target. The peak is the located maximum, with `zeta_eq_safe`
+    /// from its one-sided 95 % upper bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_search: Option<PeakSearchDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub simulation: Option<SimulationDoc>,
     #[serde(default = "default_one")]
@@ -235,9 +289,6 @@ fn default_modes() -> usize {
 }
 fn default_one() -> usize {
     1
-}
-fn default_true() -> bool {
-    true
 }
 
 fn finite(pointer: &str, v: f64) -> Result<f64, DtoError> {
@@ -425,6 +476,18 @@ impl TryFrom<&FrfSweepJobDoc> for FrfSweepJob {
             d.ensemble,
             d.seed,
         )?;
+        if let Some(ps) = &d.peak_search {
+            if d.frequency_ratio.is_some() || d.frequency_ratios.is_some() {
+                return Err(DtoError::new("/peak_search", "give a peak search or frequency_ratio(s), not both".into()));
+            }
+            if d.include_standard == Some(true) {
+                return Err(DtoError::new(
+                    "/include_standard",
+                    "a peak search runs the damped bar only; the standard bar's peak is Eq. (52) of its ζ".into(),
+                ));
+            }
+            return FrfSweepJob::peak_search(s, ps.plan(d.ensemble)).map_err(DtoError::from_job);
+        }
         let ratios = match (&d.frequency_ratio, &d.frequency_ratios) {
             (Some(r), None) => {
                 if !(r.from.is_finite() && r.from > 0.0) {
@@ -452,6 +515,6 @@ impl TryFrom<&FrfSweepJobDoc> for FrfSweepJob {
                 ));
             }
         };
-        FrfSweepJob::new(s, ratios, d.include_standard).map_err(DtoError::from_job)
+        FrfSweepJob::new(s, ratios, d.include_standard.unwrap_or(true)).map_err(DtoError::from_job)
     }
 }

@@ -5,7 +5,9 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::jobs::forced::{ForcedResponseOutput, FrfSweepOutput, ModelFacts, Peak, RunSummary, Stats, SweepPart};
+use crate::jobs::forced::{
+    ForcedResponseOutput, FrfSweepOutput, ModelFacts, Peak, RunSummary, Stats, SweepPart, find_peak,
+};
 use crate::physics::impact::SolverStats;
 
 /// Sample statistics over an ensemble.
@@ -294,7 +296,8 @@ pub struct PeakDoc {
     pub half_power_zeta: Option<f64>,
     pub grid_gain: f64,
     pub grid_frequency_ratio: f64,
-    /// `sdof_fit` (vertex of 1/|G|² quadratic in Ω²) or `grid_max`.
+    /// `sdof_fit` (vertex of 1/|G|² quadratic in Ω²), `grid_max`, or `located_max` (a peak search: the larger of
+    /// the grid maximum and the three-point vertex around it).
     pub method: String,
 }
 
@@ -359,7 +362,34 @@ pub struct FrfSweepResultDoc {
     /// ζ_eq(damped) / ζ(standard), when both exist.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zeta_ratio: Option<f64>,
+    /// Most members per point.
     pub ensemble: usize,
+    /// How a peak search located `peak` (absent for a grid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_search: Option<Box<PeakSearchResultDoc>>,
+    /// With a peak search: the SDOF fit (1/|G|² quadratic in Ω²) over its points, a shape diagnostic beside the
+    /// located maximum.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sdof_fit: Option<Box<PeakDoc>>,
+}
+
+/// How a peak search ended.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct PeakSearchResultDoc {
+    /// Standard error of the ensemble-mean |G| at the maximum.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gain_standard_error: Option<f64>,
+    pub members_at_peak: usize,
+    /// Ω/ω1 distance from the maximum to its farther evaluated neighbour.
+    pub local_spacing_ratio: f64,
+    /// ζ_eq at the one-sided 95 % upper bound of the peak gain (|G| + 1.645 SE): what stability and safe depth use.
+    pub zeta_eq_safe: f64,
+    /// The standard-error target was met (`false`: the ensemble limit was reached first).
+    pub target_met: bool,
+    /// The maximum is an end of the searched range: the peak may lie outside it.
+    pub at_range_edge: bool,
+    pub runs: usize,
+    pub rounds: usize,
 }
 
 impl From<&FrfSweepOutput> for FrfSweepResultDoc {
@@ -388,13 +418,33 @@ impl From<&FrfSweepOutput> for FrfSweepResultDoc {
                     contacts: p.contacts,
                 })
                 .collect(),
-            peak: (&o.peak).into(),
+            peak: PeakDoc {
+                method: if o.search.is_some() { "located_max".into() } else { PeakDoc::from(&o.peak).method },
+                ..(&o.peak).into()
+            },
             standard_peak: o.standard_peak.as_ref().map(Into::into),
             zeta_ratio: match (&o.standard_peak, has_damper) {
                 (Some(s), true) => Some(o.peak.zeta_eq / s.zeta_eq),
                 _ => None,
             },
             ensemble: o.ensemble,
+            peak_search: o.search.as_ref().map(|pk| {
+                Box::new(PeakSearchResultDoc {
+                    gain_standard_error: pk.gain_standard_error,
+                    members_at_peak: pk.members_at_peak,
+                    local_spacing_ratio: pk.local_spacing_ratio,
+                    zeta_eq_safe: pk.zeta_eq_safe,
+                    target_met: pk.target_met,
+                    at_range_edge: pk.at_range_edge,
+                    runs: pk.runs,
+                    rounds: pk.rounds,
+                })
+            }),
+            sdof_fit: o.search.as_ref().map(|_| {
+                let ratios: Vec<f64> = o.points.iter().map(|p| p.frequency_ratio).collect();
+                let mean: Vec<f64> = o.points.iter().map(|p| p.gain.map_or(0.0, |g| g.mean)).collect();
+                Box::new((&find_peak(&ratios, &mean)).into())
+            }),
         }
     }
 }

@@ -4,10 +4,10 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::bar::{BarDoc, ClampDoc, ModelDoc, boring_bar};
-use super::forced::{DamperDoc, ExcitationDoc, FrfSweepJobDoc, RatioRangeDoc, SimulationDoc};
+use super::forced::{DamperDoc, ExcitationDoc, FrfSweepJobDoc, PeakSearchDoc, RatioRangeDoc, SimulationDoc};
 use super::{DtoError, JobDocument};
 use crate::jobs::forced::FrfSweepJob;
-use crate::jobs::stability::{ModeSource, StabilityJob, StabilityOutput};
+use crate::jobs::stability::{ModeSource, StabilityJob, StabilityOutput, ZetaEq};
 use crate::physics::stability::{
     BetterSpeedKind, EnvelopePoint, Mode, SafeDepth, SafeDepthQuery, SpeedRange, rpm_from_cutting_speed,
 };
@@ -51,12 +51,18 @@ fn ninety() -> f64 {
     90.0
 }
 
-/// Settings of the impact-damper sweep that gives ζ_eq (defaults: Ω/ω1 0.85 … 1.1 in 26 points, ensemble 5).
+/// Settings of the impact-damper sweep that gives ζ_eq. Default: a peak search over Ω/ω1 0.85 … 1.1 (see
+/// `frf_sweep`'s `peak_search`) with up to 5 members per point, and ζ_eq from the one-sided 95 % upper bound of the
+/// located peak gain (the safe side). With `frequency_ratio` a grid instead (ζ_eq from the SDOF fit, as before).
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct DamperSweepDoc {
+    /// A grid of Ω/ω1 instead of the peak search.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency_ratio: Option<RatioRangeDoc>,
+    /// The peak search's settings (default over 0.85 … 1.1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_search: Option<PeakSearchDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ensemble: Option<usize>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -135,6 +141,16 @@ impl Source<'_> {
             ));
         };
         let sweep = self.damper_sweep.cloned().unwrap_or_default();
+        let (frequency_ratio, peak_search, include_standard) = match (sweep.frequency_ratio, sweep.peak_search) {
+            (Some(_), Some(_)) => {
+                return Err(DtoError::new(
+                    "/damper_sweep/peak_search",
+                    "give a peak search or a frequency_ratio grid, not both".into(),
+                ));
+            }
+            (Some(grid), None) => (Some(grid), None, Some(false)),
+            (None, search) => (None, Some(search.unwrap_or_else(|| PeakSearchDoc::over(0.85, 1.1))), None),
+        };
         Ok(Some(FrfSweepJobDoc {
             bar: bar.clone(),
             clamp: clamp.clone(),
@@ -149,9 +165,10 @@ impl Source<'_> {
                 frequency_hz: None,
                 series: None,
             }),
-            frequency_ratio: Some(sweep.frequency_ratio.unwrap_or(RatioRangeDoc { from: 0.85, to: 1.1, count: 26 })),
+            frequency_ratio,
             frequency_ratios: None,
-            include_standard: false,
+            include_standard,
+            peak_search,
             simulation: sweep.simulation,
             ensemble: sweep.ensemble.unwrap_or(5),
             seed: sweep.seed.unwrap_or(1),
@@ -194,7 +211,7 @@ impl Source<'_> {
                 }
                 let bb = boring_bar(bar, clamp, self.model)?;
                 let damper_sweep = match (&zeta_override, self.sweep_document()?) {
-                    (None, Some(doc)) => Some(Box::new(FrfSweepJob::try_from(&doc)?)),
+                    (None, Some(doc)) => Some(Box::new(FrfSweepJob::try_from(&doc).map_err(under_damper_sweep)?)),
                     _ => None,
                 };
                 let modal_damping = self.modal_damping.cloned().unwrap_or_else(|| vec![0.0045]);
@@ -217,6 +234,15 @@ impl Source<'_> {
             }
         }
     }
+}
+
+/// A sweep document's error as this document's: the sweep's own settings live under `/damper_sweep`.
+fn under_damper_sweep(mut e: DtoError) -> DtoError {
+    let own = ["/peak_search", "/frequency_ratio", "/simulation", "/ensemble", "/seed"];
+    if own.iter().any(|p| e.pointer == *p || e.pointer.starts_with(&format!("{p}/"))) {
+        e.pointer = format!("/damper_sweep{}", e.pointer);
+    }
+    e
 }
 
 fn speed_range(r: &RpmRangeDoc, pointer: &str) -> Result<SpeedRange, DtoError> {
@@ -456,6 +482,10 @@ pub struct StabilityResultDoc {
     pub zeta_eq: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zeta_eq_std: Option<f64>,
+    /// What `zeta_eq` is: `peak_search_upper_95` (ζ at the one-sided 95 % upper bound of a peak search's peak
+    /// gain, the safe side), `grid_sdof_fit` (SDOF fit of a grid sweep) or `given`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zeta_eq_basis: Option<String>,
 }
 
 fn modes_doc(m: &[Mode]) -> Vec<ToolModeDoc> {
@@ -498,6 +528,7 @@ impl From<&StabilityOutput> for StabilityResultDoc {
             modes: modes_doc(&o.modes),
             zeta_eq: o.zeta_eq.map(|z| z.value),
             zeta_eq_std: o.zeta_eq.and_then(|z| z.std),
+            zeta_eq_basis: o.zeta_eq.map(|z| z.basis.as_str().to_string()),
         }
     }
 }
@@ -530,6 +561,10 @@ pub struct SafeDepthResultDoc {
     pub modes: Vec<ToolModeDoc>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zeta_eq: Option<f64>,
+    /// What `zeta_eq` is: `peak_search_upper_95` (the default sweep: ζ at the one-sided 95 % upper bound of the
+    /// located peak gain, the safe side) or `grid_sdof_fit` (a `frequency_ratio` grid's SDOF fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zeta_eq_basis: Option<String>,
     /// With `?plots=true`: the stability limit over the search range that the answer was read from.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub envelope: Vec<EnvelopePointDoc>,
@@ -546,7 +581,8 @@ impl SafeDepthResultDoc {
         self
     }
 
-    pub fn new(sd: &SafeDepth, modes: &[Mode], zeta_eq: Option<f64>) -> Self {
+    /// The answer; `zeta_eq` is the damper's ζ in mode 1 and what it was read from.
+    pub fn new(sd: &SafeDepth, modes: &[Mode], zeta_eq: Option<ZetaEq>) -> Self {
         SafeDepthResultDoc {
             spindle_speed_rpm: sd.spindle_speed_rpm,
             safe_depth_m: sd.safe_depth_m,
@@ -573,7 +609,8 @@ impl SafeDepthResultDoc {
                 })
                 .collect(),
             modes: modes_doc(modes),
-            zeta_eq,
+            zeta_eq: zeta_eq.map(|z| z.value),
+            zeta_eq_basis: zeta_eq.map(|z| z.basis.as_str().to_string()),
             envelope: Vec::new(),
             plots: Default::default(),
         }

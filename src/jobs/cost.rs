@@ -122,6 +122,11 @@ fn per_run(setup: &ImpactSetup, periods: f64, with_damper: bool) -> f64 {
 fn sweep(job: &FrfSweepJob, parts: usize) -> JobCost {
     let s = &job.setup().simulation;
     let periods = s.transient_periods + s.measured_periods;
+    if let Some(plan) = job.peak_search_plan() {
+        // the rounds depend on the results; the typical count is the estimate (within the small factor asked)
+        let runs = plan.typical_runs() as f64;
+        return JobCost { work_units: runs * per_run(job.setup(), periods, true), parts, driver: "ensemble" };
+    }
     let points = job.frequency_ratios().len() as f64;
     let members = if job.setup().damper.is_some() { job.setup().ensemble as f64 } else { 0.0 };
     let standard = job.include_standard() || job.setup().damper.is_none();

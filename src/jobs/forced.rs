@@ -19,6 +19,7 @@ use rustfft::num_complex::Complex64;
 
 use super::JobError;
 use super::impact::{BuiltSystem, DamperSpec, build, initial_state};
+use super::peak_search::{PeakSearchPlan, SearchPeak};
 use crate::physics::beam::BoringBar;
 use crate::physics::impact::{
     Excitation, ForceSeries, HarmonicForce, ImpactError, RunSettings, SimOutput, SolverStats, simulate,
@@ -122,7 +123,10 @@ impl ForcedResponseJob {
 #[derive(Debug, Clone)]
 pub struct FrfSweepJob {
     setup: ImpactSetup,
+    /// The grid (empty for a peak search).
     frequency_ratios: Vec<f64>,
+    /// Locate the damped bar's peak adaptively instead of running a grid ([`super::peak_search`]).
+    peak_search: Option<PeakSearchPlan>,
     /// Also run the standard bar (no balls) at every point.
     include_standard: bool,
 }
@@ -140,7 +144,30 @@ impl FrfSweepJob {
         for (i, r) in frequency_ratios.iter().enumerate() {
             check_ratio(&format!("frequency_ratio[{i}]"), *r)?;
         }
-        Ok(FrfSweepJob { setup, frequency_ratios, include_standard })
+        Ok(FrfSweepJob { setup, frequency_ratios, peak_search: None, include_standard })
+    }
+
+    /// A peak search of the damped bar (no grid, no standard bar): `plan.max_members` is the setup's ensemble.
+    pub fn peak_search(setup: ImpactSetup, plan: PeakSearchPlan) -> Result<Self, JobError> {
+        check_setup(&setup)?;
+        if setup.damper.is_none() {
+            return Err(JobError::Invalid {
+                field: "peak_search".into(),
+                reason: "a peak search locates the impact-damper bar's peak and needs a damper".into(),
+            });
+        }
+        if plan.max_members != setup.ensemble {
+            return Err(JobError::Internal(format!(
+                "peak search: max_members {} is not the ensemble {}",
+                plan.max_members, setup.ensemble
+            )));
+        }
+        plan.check()?;
+        Ok(FrfSweepJob { setup, frequency_ratios: Vec::new(), peak_search: Some(plan), include_standard: false })
+    }
+
+    pub fn peak_search_plan(&self) -> Option<&PeakSearchPlan> {
+        self.peak_search.as_ref()
     }
 
     pub fn setup(&self) -> &ImpactSetup {
@@ -403,7 +430,11 @@ fn parts_per_point(job: &FrfSweepJob) -> (usize, bool) {
     (members + usize::from(standard), standard)
 }
 
+/// Parts of a grid sweep (one per point and member); a peak search is one part: its rounds depend on each other.
 pub fn sweep_parts(job: &FrfSweepJob) -> usize {
+    if job.peak_search.is_some() {
+        return 1;
+    }
     parts_per_point(job).0 * job.frequency_ratios.len()
 }
 
@@ -415,7 +446,7 @@ pub fn run_sweep_part(
     cancel: &dyn Cancel,
 ) -> Result<SweepPart, JobError> {
     let (per, standard) = parts_per_point(job);
-    if index >= per * job.frequency_ratios.len() {
+    if job.peak_search.is_some() || index >= per * job.frequency_ratios.len() {
         return Err(JobError::Invalid { field: "part".into(), reason: format!("part {index} out of range") });
     }
     let (point, k) = (index / per, index % per);
@@ -458,6 +489,8 @@ pub struct FrfSweepOutput {
     pub peak: Peak,
     pub standard_peak: Option<Peak>,
     pub ensemble: usize,
+    /// How a peak search located `peak` (`None` for a grid sweep).
+    pub search: Option<Box<SearchPeak>>,
 }
 
 /// Merge all parts (index order) into the sweep result.
@@ -469,9 +502,7 @@ pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOut
     }
     let setup = &job.setup;
     let built = build(&setup.bar, setup.modes, &setup.modal_damping, setup.damper.as_ref())?;
-    let st1 = (built.static_mode1_m_per_n * setup.force_x_n).abs();
-    let st_all = (built.static_all_modes_m_per_n * setup.force_x_n).abs();
-    let g_of = |x: f64| if st1 > 0.0 { 2f64.sqrt() * x / st1 } else { 0.0 };
+    let g_of = gain_of(&built, setup);
     let members = if setup.damper.is_some() { setup.ensemble } else { 0 };
     // member-by-point gains for the bootstrap
     let mut gains = vec![vec![0.0; np]; members];
@@ -484,36 +515,12 @@ pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOut
                 return Err(JobError::Internal(format!("sweep part {} is out of order", p * per + k)));
             }
         }
-        let damped: Vec<&SweepPart> = chunk.iter().filter(|c| c.member.is_some()).collect();
-        let std_part = chunk.iter().find(|c| c.member.is_none());
+        let damped: Vec<&RunSummary> = chunk.iter().filter(|c| c.member.is_some()).map(|c| &c.run).collect();
+        let std_part = chunk.iter().find(|c| c.member.is_none()).map(|c| &c.run);
         for (m, d) in damped.iter().enumerate() {
-            gains[m][p] = g_of(d.run.rms_tip_m[0]);
+            gains[m][p] = g_of(d.rms_tip_m[0]);
         }
-        let xs: Vec<f64> = damped.iter().map(|d| d.run.rms_tip_m[0]).collect();
-        let ys: Vec<f64> = damped.iter().map(|d| d.run.rms_tip_m[1]).collect();
-        let gs: Vec<f64> = xs.iter().map(|x| g_of(*x)).collect();
-        let ratio = job.frequency_ratios[p];
-        let receptance = |r: &RunSummary| {
-            r.first_harmonic_x_m.filter(|_| setup.force_x_n != 0.0).map(|[a, b]| Complex64::new(b, a) / setup.force_x_n)
-        };
-        let member_receptances: Option<Vec<Complex64>> = damped.iter().map(|d| receptance(&d.run)).collect();
-        points.push(SweepPoint {
-            frequency_ratio: ratio,
-            frequency_hz: ratio * built.omega1_rad_s / (2.0 * std::f64::consts::PI),
-            rms_x_m: (!xs.is_empty()).then(|| Stats::of(&xs)),
-            rms_y_m: (!ys.is_empty()).then(|| Stats::of(&ys)),
-            gain: (!gs.is_empty()).then(|| Stats::of(&gs)),
-            gain_all_modes_mean: (!xs.is_empty() && st_all > 0.0).then(|| 2f64.sqrt() * Stats::of(&xs).mean / st_all),
-            standard_rms_x_m: std_part.map(|s| s.run.rms_tip_m[0]),
-            standard_gain: std_part.map(|s| g_of(s.run.rms_tip_m[0])),
-            receptance_m_per_n: member_receptances
-                .filter(|g| !g.is_empty())
-                .map(|g| g.iter().sum::<Complex64>() / g.len() as f64),
-            standard_receptance_m_per_n: std_part.and_then(|s| receptance(&s.run)),
-            max_ledger_error: chunk.iter().map(|c| c.run.ledger_relative_error).fold(0.0, f64::max),
-            max_settling_spread: chunk.iter().map(|c| c.run.settling_spread()).fold(0.0, f64::max),
-            contacts: chunk.iter().map(|c| c.run.solver.contacts).sum(),
-        });
+        points.push(sweep_point(&built, setup, job.frequency_ratios[p], &damped, std_part));
     }
     let ratios = &job.frequency_ratios;
     let standard_curve: Option<Vec<f64>> =
@@ -539,11 +546,109 @@ pub fn merge_sweep(job: &FrfSweepJob, parts: &[SweepPart]) -> Result<FrfSweepOut
     } else {
         standard_peak.ok_or_else(|| JobError::Internal("sweep without damper must include the standard bar".into()))?
     };
-    Ok(FrfSweepOutput { facts: facts(&built, setup), points, peak, standard_peak, ensemble: setup.ensemble })
+    Ok(FrfSweepOutput {
+        facts: facts(&built, setup),
+        points,
+        peak,
+        standard_peak,
+        ensemble: setup.ensemble,
+        search: None,
+    })
+}
+
+/// |G| of a tip RMS: √2·X_rms / X_st1 (mode-1 static deflection under F_x0).
+fn gain_of(built: &BuiltSystem, setup: &ImpactSetup) -> impl Fn(f64) -> f64 + Sync + use<> {
+    let st1 = (built.static_mode1_m_per_n * setup.force_x_n).abs();
+    move |x: f64| if st1 > 0.0 { 2f64.sqrt() * x / st1 } else { 0.0 }
+}
+
+/// One merged frequency point from its damped members' runs and the standard bar's run.
+fn sweep_point(
+    built: &BuiltSystem,
+    setup: &ImpactSetup,
+    ratio: f64,
+    damped: &[&RunSummary],
+    std_run: Option<&RunSummary>,
+) -> SweepPoint {
+    let g_of = gain_of(built, setup);
+    let st_all = (built.static_all_modes_m_per_n * setup.force_x_n).abs();
+    let xs: Vec<f64> = damped.iter().map(|d| d.rms_tip_m[0]).collect();
+    let ys: Vec<f64> = damped.iter().map(|d| d.rms_tip_m[1]).collect();
+    let gs: Vec<f64> = xs.iter().map(|x| g_of(*x)).collect();
+    let receptance = |r: &RunSummary| {
+        r.first_harmonic_x_m.filter(|_| setup.force_x_n != 0.0).map(|[a, b]| Complex64::new(b, a) / setup.force_x_n)
+    };
+    let member_receptances: Option<Vec<Complex64>> = damped.iter().map(|d| receptance(d)).collect();
+    let all = damped.iter().copied().chain(std_run);
+    SweepPoint {
+        frequency_ratio: ratio,
+        frequency_hz: ratio * built.omega1_rad_s / (2.0 * std::f64::consts::PI),
+        rms_x_m: (!xs.is_empty()).then(|| Stats::of(&xs)),
+        rms_y_m: (!ys.is_empty()).then(|| Stats::of(&ys)),
+        gain: (!gs.is_empty()).then(|| Stats::of(&gs)),
+        gain_all_modes_mean: (!xs.is_empty() && st_all > 0.0).then(|| 2f64.sqrt() * Stats::of(&xs).mean / st_all),
+        standard_rms_x_m: std_run.map(|s| s.rms_tip_m[0]),
+        standard_gain: std_run.map(|s| g_of(s.rms_tip_m[0])),
+        receptance_m_per_n: member_receptances
+            .filter(|g| !g.is_empty())
+            .map(|g| g.iter().sum::<Complex64>() / g.len() as f64),
+        standard_receptance_m_per_n: std_run.and_then(receptance),
+        max_ledger_error: all.clone().map(|c| c.ledger_relative_error).fold(0.0, f64::max),
+        max_settling_spread: all.clone().map(|c| c.settling_spread()).fold(0.0, f64::max),
+        contacts: all.map(|c| c.solver.contacts).sum(),
+    }
+}
+
+/// A peak search in this process: each round's runs in parallel on the rayon pool ([`super::peak_search`]).
+fn run_peak_search(
+    job: &FrfSweepJob,
+    plan: &PeakSearchPlan,
+    progress: &dyn Progress,
+    cancel: &dyn Cancel,
+) -> Result<FrfSweepOutput, JobError> {
+    let setup = &job.setup;
+    let built = build(&setup.bar, setup.modes, &setup.modal_damping, setup.damper.as_ref())?;
+    let g_of = gain_of(&built, setup);
+    let batch = super::peak_search::parallel_batch(|ratio, member| {
+        run_harmonic(&built, setup, ratio, member, &crate::physics::NoProgress, cancel).map(|o| RunSummary::of(&o))
+    });
+    let outcome = super::peak_search::search(
+        plan,
+        batch,
+        |r: &RunSummary| g_of(r.rms_tip_m[0]),
+        |done, typical| progress.report((done as f64 / typical as f64).min(0.99)),
+    )?;
+    let points: Vec<SweepPoint> = outcome
+        .points
+        .iter()
+        .map(|(ratio, runs)| sweep_point(&built, setup, *ratio, &runs.iter().collect::<Vec<_>>(), None))
+        .collect();
+    let pk = outcome.peak;
+    let peak = Peak {
+        gain: pk.gain,
+        frequency_ratio: pk.frequency_ratio,
+        zeta_eq: pk.zeta_eq,
+        zeta_eq_std: pk.zeta_eq_std,
+        half_power_zeta: None,
+        grid_gain: pk.grid_gain,
+        grid_frequency_ratio: pk.grid_frequency_ratio,
+        fitted: false,
+    };
+    Ok(FrfSweepOutput {
+        facts: facts(&built, setup),
+        points,
+        peak,
+        standard_peak: None,
+        ensemble: setup.ensemble,
+        search: Some(Box::new(pk)),
+    })
 }
 
 /// Run a whole sweep in this process (parts in parallel on the rayon pool, merged in index order).
 pub fn run_sweep(job: &FrfSweepJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Result<FrfSweepOutput, JobError> {
+    if let Some(plan) = &job.peak_search {
+        return run_peak_search(job, plan, progress, cancel);
+    }
     let n = sweep_parts(job);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let parts: Vec<Result<SweepPart, JobError>> = (0..n)

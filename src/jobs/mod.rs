@@ -9,6 +9,7 @@ pub mod forced;
 pub mod impact;
 pub mod map;
 pub mod modal;
+pub mod peak_search;
 pub mod reconcile;
 pub mod recordings;
 pub mod stability;

@@ -9,7 +9,7 @@
 //! replaced by the ζ_eq of an impact-damper FRF sweep (Eq. 52 on the ensemble-mean FRF); higher modes keep ζ_i.
 
 use super::JobError;
-use super::forced::{FrfSweepJob, run_sweep};
+use super::forced::{FrfSweepJob, FrfSweepOutput, run_sweep};
 use crate::physics::beam::{BoringBar, ModalSolution};
 use crate::physics::stability::{
     Mode, SafeDepth, SafeDepthQuery, SpeedRange, StabilityDiagram, StabilityError, StabilityProblem,
@@ -104,11 +104,33 @@ pub struct StabilityOutput {
     pub zeta_eq: Option<ZetaEq>,
 }
 
-/// The impact damper's equivalent damping of mode 1 and its bootstrap standard error.
+/// The impact damper's equivalent damping of mode 1, its standard error, and what it was read from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ZetaEq {
     pub value: f64,
     pub std: Option<f64>,
+    pub basis: ZetaBasis,
+}
+
+/// Which ζ_eq went into the lobes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ZetaBasis {
+    /// A peak search's one-sided 95 % upper bound of the peak gain (the safe side).
+    PeakSearchUpper95,
+    /// The SDOF fit of a grid sweep's ensemble-mean peak (as the thesis reads it).
+    GridSdofFit,
+    /// Given by the caller (e.g. cached from an earlier sweep).
+    Given,
+}
+
+impl ZetaBasis {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ZetaBasis::PeakSearchUpper95 => "peak_search_upper_95",
+            ZetaBasis::GridSdofFit => "grid_sdof_fit",
+            ZetaBasis::Given => "given",
+        }
+    }
 }
 
 /// The tool-point modes and, with a damper, the ζ_eq that went into mode 1.
@@ -152,11 +174,8 @@ pub fn modes(job: &StabilityJob, progress: &dyn Progress, cancel: &dyn Cancel) -
         ModeSource::Bar { bar, modes, modal_damping, entering_angle_deg, damper_sweep, mode1_damping_override } => {
             let sol = ModalSolution::solve(&bar.beam_model()?, *modes)?;
             let zeta_eq = match (mode1_damping_override, damper_sweep) {
-                (Some(z), _) => Some(ZetaEq { value: *z, std: None }),
-                (None, Some(sweep)) => {
-                    let out = run_sweep(sweep, progress, cancel)?;
-                    Some(ZetaEq { value: out.peak.zeta_eq, std: out.peak.zeta_eq_std })
-                }
+                (Some(z), _) => Some(ZetaEq { value: *z, std: None, basis: ZetaBasis::Given }),
+                (None, Some(sweep)) => Some(sweep_zeta_eq(&run_sweep(sweep, progress, cancel)?)),
                 (None, None) => None,
             };
             let alpha = 90.0 - entering_angle_deg;
@@ -176,6 +195,14 @@ pub fn modes(job: &StabilityJob, progress: &dyn Progress, cancel: &dyn Cancel) -
                 .collect();
             Ok((ms, zeta_eq))
         }
+    }
+}
+
+/// The ζ_eq a stability limit rests on from a damper sweep: a peak search's safe-side bound, else the grid's fit.
+pub fn sweep_zeta_eq(out: &FrfSweepOutput) -> ZetaEq {
+    match &out.search {
+        Some(pk) => ZetaEq { value: pk.zeta_eq_safe, std: pk.zeta_eq_std, basis: ZetaBasis::PeakSearchUpper95 },
+        None => ZetaEq { value: out.peak.zeta_eq, std: out.peak.zeta_eq_std, basis: ZetaBasis::GridSdofFit },
     }
 }
 

@@ -529,7 +529,7 @@ pub(super) fn frf_of(doc: &JobResultDoc) -> Result<FrfExport, String> {
                 let title = format!(
                     "boresim frf_sweep first-harmonic tip receptance X/F_x, {}",
                     if damped {
-                        format!("impact-damper bar, mean of {} members", s.ensemble)
+                        format!("impact-damper bar, mean of up to {} members", s.ensemble)
                     } else {
                         "standard bar".into()
                     }

@@ -269,7 +269,7 @@ fn sweep_frf(s: &FrfSweepResultDoc) -> Result<String, RenderError> {
             });
         }
         series.push(Series {
-            label: format!("impact damper (mean of {})", s.ensemble),
+            label: format!("impact damper (mean of up to {})", s.ensemble),
             points: with_gain.iter().map(|(r, g)| (*r, g.mean)).collect(),
             mark: Mark::Line(2),
             color: color(1),
@@ -343,7 +343,7 @@ fn sweep_spread(s: &FrfSweepResultDoc) -> Result<String, RenderError> {
         })
         .collect();
     XyChart {
-        title: format!("Ensemble spread of the gain ({} members)", s.ensemble),
+        title: format!("Ensemble spread of the gain (up to {} members)", s.ensemble),
         x_label: "frequency ratio Ω/ω1 [–]".into(),
         y_label: "spread relative to the mean [%]".into(),
         series: vec![

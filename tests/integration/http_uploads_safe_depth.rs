@@ -287,6 +287,58 @@ async fn safe_depth_answers_caches_the_damper_and_names_bad_cutting_data() {
     s.stop().await;
 }
 
+/// Issue 14 item 2 / issue 15 item 4: the default damper sweep is a peak search (one part, rounds of parallel
+/// runs), and the answer rests on its safe-side ζ_eq — the one at the upper 95 % bound of the located peak gain —
+/// and says so. Short runs (test size): the flow and the choice of ζ are under test, not its converged value.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_default_damper_sweep_is_a_peak_search_read_on_the_safe_side() {
+    let db = TestDb::new(Backend::Sqlite).await;
+    let s = TestServer::start(&db, &[]).await;
+    let mut req = safe_depth_damper();
+    req["damper_sweep"] = json!({"peak_search": {"from": 0.9, "to": 1.1, "coarse_points": 3, "resolution": 0.05},
+        "ensemble": 3, "simulation": {"transient_periods": 20, "measured_periods": 30}});
+    // a bad search setting is a 422 under /damper_sweep, before anything is queued
+    let mut bad = req.clone();
+    bad["damper_sweep"]["peak_search"]["resolution"] = json!(0.5);
+    let r = s.post_json("/v1/safe-depth", &bad).await;
+    assert_eq!(r.status().as_u16(), 422);
+    let p: Value = r.json().await.unwrap();
+    assert_eq!(pointers(&p), vec!["/damper_sweep/peak_search/resolution"], "{p}");
+    let mut both = req.clone();
+    both["damper_sweep"]["frequency_ratio"] = json!({"from": 0.9, "to": 1.1, "count": 5});
+    let r = s.post_json("/v1/safe-depth", &both).await;
+    assert_eq!(r.status().as_u16(), 422, "a grid and a search at once");
+
+    let r = s.post_json("/v1/safe-depth", &req).await;
+    assert_eq!(r.status().as_u16(), 202);
+    let pending: Value = r.json().await.unwrap();
+    assert_eq!(pending["job"]["parts"]["total"].as_u64(), Some(1), "a search is one part: {pending}");
+    let job = pending["job"]["id"].as_str().unwrap().to_owned();
+    let done = s.wait_finished(&job).await;
+    assert_eq!(done["status"], json!("succeeded"), "{done}");
+    let sweep = s.get_json(&format!("/v1/jobs/{job}/result")).await;
+    assert_eq!(sweep["peak"]["method"], json!("located_max"), "{}", sweep["peak"]);
+    let search = &sweep["peak_search"];
+    let (z, z_safe) = (sweep["peak"]["zeta_eq"].as_f64().unwrap(), search["zeta_eq_safe"].as_f64().unwrap());
+    assert!(z_safe > 0.0 && z_safe <= z, "safe side: {z_safe} vs {z}");
+    assert!(search["runs"].as_u64().unwrap() >= 6, "{search}");
+    assert!(sweep["sdof_fit"]["zeta_eq"].as_f64().is_some(), "the SDOF fit stays beside it");
+    // points sorted, every member counted
+    let pts = sweep["points"].as_array().unwrap();
+    let ratios: Vec<f64> = pts.iter().map(|p| p["frequency_ratio"].as_f64().unwrap()).collect();
+    assert!(ratios.windows(2).all(|w| w[0] < w[1]), "{ratios:?}");
+    let members: u64 = pts.iter().map(|p| p["gain"]["n"].as_u64().unwrap()).sum();
+    assert_eq!(members, search["runs"].as_u64().unwrap());
+
+    let r = s.post_json("/v1/safe-depth", &req).await;
+    assert_eq!(r.status().as_u16(), 200);
+    let doc: Value = r.json().await.unwrap();
+    assert_eq!(doc["zeta_eq"].as_f64(), Some(z_safe), "{doc}");
+    assert_eq!(doc["zeta_eq_basis"], json!("peak_search_upper_95"));
+    assert_eq!(doc["modes"][0]["damping_ratio"].as_f64(), Some(z_safe));
+    s.stop().await;
+}
+
 /// Issue 12: with read keys set, listing jobs, a job, its result and an upload's metadata need a read key (or
 /// the write key); a read key does not write; health, metrics and the OpenAPI document stay open.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]

@@ -24,6 +24,10 @@ const SUMMARIES = {
     return [
       kvTable([
         p && ['ζ_eq (impact damper)', `${pct(p.zeta_eq)} %`],
+        r.peak_search && ['ζ_eq, safe side (95 % bound)', `${pct(r.peak_search.zeta_eq_safe)} %`],
+        r.peak_search && ['Peak search', `${r.peak_search.runs} runs, ${r.peak_search.members_at_peak} members at the peak` +
+          (r.peak_search.target_met ? '' : ' (standard-error target not met)')],
+        r.sdof_fit && ['SDOF fit ζ (shape diagnostic)', `${pct(r.sdof_fit.zeta_eq)} %`],
         p && ['Peak gain |G|max', fmt(p.gain)],
         p && ['Peak at Ω/ω1', `${fmt(p.frequency_ratio)} (${fmt(p.frequency_ratio * f1)} Hz)`],
         s && ['Standard bar ζ', `${pct(s.zeta_eq)} %`],

@@ -118,7 +118,8 @@ function sdRender(doc, req) {
     ['Limiting lobe', String(doc.limiting_lobe)],
     ['Chatter frequency', `${fmt(doc.chatter_frequency_hz)} Hz`],
     ['a_lim,min (any speed)', `${mm(doc.min_depth_m)} mm (${um(doc.min_depth_m)} µm)`],
-    typeof doc.zeta_eq === 'number' && ['Damper ζ_eq (mode 1)', `${pct(doc.zeta_eq)} %`],
+    typeof doc.zeta_eq === 'number' && ['Damper ζ_eq (mode 1)', `${pct(doc.zeta_eq)} %` +
+      (doc.zeta_eq_basis === 'peak_search_upper_95' ? ' (safe side: 95 % bound of the peak)' : '')],
   ], 2), { id: 'sd-numbers' }));
   $('#sd-modes').textContent = modes.length ? `Modes: ${modes.join('; ')}` : '';
   const kinds = { nearest_peak_below: 'nearest lobe peak below', nearest_peak_above: 'nearest lobe peak above', deepest_in_range: 'deepest in the range' };

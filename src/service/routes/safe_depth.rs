@@ -17,7 +17,7 @@ use crate::documents::api::{JobStatusDoc, JobStatusKind, SafeDepthPendingDoc, Sa
 use crate::documents::job_error_pointer;
 use crate::documents::stability::{SafeDepthRequestDoc, SafeDepthResultDoc};
 use crate::jobs::JobError;
-use crate::jobs::stability::safe_depth as compute_safe_depth;
+use crate::jobs::stability::{ZetaBasis, ZetaEq, safe_depth as compute_safe_depth};
 use crate::physics::NoProgress;
 use crate::service::extract::JsonBody;
 use crate::service::finite::first_non_finite;
@@ -73,7 +73,7 @@ pub async fn safe_depth(
             Some(cached_zeta_eq(&s, &submitted.job).await?)
         }
     };
-    let (job, query) = req.to_job(zeta_eq)?;
+    let (job, query) = req.to_job(zeta_eq.map(|z| z.0))?;
     let doc = on_sync_pool(&s, move |cancel| {
         let (sd, (modes, zeta)) = compute_safe_depth(&job, &query, &NoProgress, cancel).map_err(|e| match e {
             JobError::Cancelled => ApiError::ComputeFailed("cancelled".into()),
@@ -82,7 +82,9 @@ pub async fn safe_depth(
                 None => ApiError::ComputeFailed(format!("the safe depth could not be computed: {other}")),
             },
         })?;
-        let mut doc = SafeDepthResultDoc::new(&sd, &modes, zeta.map(|z| z.value));
+        // the job saw the cached ζ as given; the answer names where the cache got it
+        let zeta = zeta.map(|z| ZetaEq { basis: zeta_eq.map_or(z.basis, |c| c.1), ..z });
+        let mut doc = SafeDepthResultDoc::new(&sd, &modes, zeta);
         if with_plots {
             doc = doc.with_envelope(&sd);
         }
@@ -141,13 +143,19 @@ fn pending(job: JobStatusDoc) -> Response {
     resp
 }
 
-/// ζ_eq of a succeeded sweep job, from its stored result (`peak.zeta_eq`).
-async fn cached_zeta_eq(s: &AppState, job: &JobStatusDoc) -> Result<f64, ApiError> {
+/// ζ_eq of a succeeded sweep job, from its stored result: a peak search's safe-side `peak_search.zeta_eq_safe`, a
+/// grid's `peak.zeta_eq` (the same choice as [`crate::jobs::stability::sweep_zeta_eq`]).
+async fn cached_zeta_eq(s: &AppState, job: &JobStatusDoc) -> Result<(f64, ZetaBasis), ApiError> {
     let (_, json) = stored_result_value(s, job.id).await?;
+    let (pointer, basis) = if json.get("peak_search").is_some() {
+        ("/peak_search/zeta_eq_safe", ZetaBasis::PeakSearchUpper95)
+    } else {
+        ("/peak/zeta_eq", ZetaBasis::GridSdofFit)
+    };
     let z = json
-        .pointer("/peak/zeta_eq")
+        .pointer(pointer)
         .and_then(serde_json::Value::as_f64)
-        .ok_or_else(|| ApiError::Internal(format!("job {}: the stored sweep result has no peak.zeta_eq", job.id)))?;
+        .ok_or_else(|| ApiError::Internal(format!("job {}: the stored sweep result has no {pointer}", job.id)))?;
     if !(z.is_finite() && z > 0.0 && z < 1.0) {
         return Err(ApiError::ComputeFailed(format!(
             "the damper sweep (job {}) gave ζ_eq = {z}, outside (0, 1): no stability limit can be built on it; \
@@ -155,5 +163,5 @@ async fn cached_zeta_eq(s: &AppState, job: &JobStatusDoc) -> Result<f64, ApiErro
             job.id
         )));
     }
-    Ok(z)
+    Ok((z, basis))
 }
