@@ -73,6 +73,7 @@
 //!
 //! Cutting speed to spindle speed: [`rpm_from_cutting_speed`], n = v_c / (π D).
 
+mod band;
 mod envelope;
 mod error;
 mod grid;
@@ -88,6 +89,7 @@ mod property_tests;
 #[cfg(test)]
 mod test_support;
 
+pub use band::{BandQuery, LimitBand, MAX_DRAWS, ModeUncertainty, limit_band, normal_quantile};
 pub use envelope::EnvelopePoint;
 pub use error::StabilityError;
 pub use lobes::{Lobe, LobePoint, MAX_LOBES};
