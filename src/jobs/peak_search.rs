@@ -12,8 +12,8 @@
 //!
 //! The peak is the maximum of the ensemble mean, not the vertex of an SDOF fit over the whole peak (an impact
 //! damper's peak is not an SDOF's: the wide fit understates a sharp one, issue 15): the larger of the grid maximum
-//! and the vertex of the three-point parabola of 1/|G|² in Ω² through the maximum and its neighbours (which only
-//! corrects the grid's discretisation, never lowers the estimate). Its uncertainty is the standard error of the mean
+//! and the vertex of the SDOF fit ([`find_peak`]) through the maximum and its two neighbours — the three-point
+//! parabola of 1/|G|² in Ω², which only corrects the grid's discretisation and never lowers the estimate. Its uncertainty is the standard error of the mean
 //! at the maximum; [`SearchPeak::zeta_eq_safe`] is ζ_eq from the one-sided 95 % upper bound of the gain — the value
 //! a stability limit may rest on.
 //!
@@ -23,7 +23,7 @@
 use rayon::prelude::*;
 
 use super::JobError;
-use crate::physics::response::{Stats, zeta_from_gain};
+use crate::physics::response::{Stats, find_peak, zeta_from_gain};
 
 /// One-sided 95 % quantile of the normal distribution (the safe-side bound of the peak gain).
 pub const SAFE_SIDE_Z: f64 = 1.644_853_626_951_472_2;
@@ -86,7 +86,8 @@ impl PeakSearchPlan {
         Ok(())
     }
 
-    /// Runs a search typically needs (coarse grid, two halvings per octave of spacing, members at three points):
+    /// Runs a search typically needs (coarse grid, two new points per halving of the spacing, members at three
+    /// points):
     /// for cost estimates and progress, not a bound.
     pub fn typical_runs(&self) -> usize {
         let coarse = (self.to_ratio - self.from_ratio) / (self.coarse_points - 1) as f64;
@@ -186,11 +187,10 @@ pub fn search<T>(
         if rounds > 10_000 {
             return Err(JobError::Internal("peak search did not settle in 10000 rounds".into()));
         }
-        let means: Vec<Stats> = points.iter().map(|p| Stats::of(&p.1.iter().map(&gain).collect::<Vec<_>>())).collect();
-        let imax = (0..points.len()).max_by(|&a, &b| means[a].mean.total_cmp(&means[b].mean)).unwrap_or(0);
+        let (means, imax) = mean_gains(&points, &gain);
         let r0 = points[imax].0;
         requests = Vec::new();
-        for nb in [imax.checked_sub(1), (imax + 1 < points.len()).then_some(imax + 1)].into_iter().flatten() {
+        for nb in neighbours(imax, points.len()) {
             let gap = (points[nb].0 - r0).abs();
             if gap > plan.resolution_ratio * (1.0 + 1e-9) {
                 let mid = 0.5 * (points[nb].0 + r0);
@@ -228,34 +228,24 @@ fn locate<T>(
     runs: usize,
     rounds: usize,
 ) -> SearchPeak {
-    let means: Vec<Stats> = points.iter().map(|p| Stats::of(&p.1.iter().map(gain).collect::<Vec<_>>())).collect();
-    let imax = (0..points.len()).max_by(|&a, &b| means[a].mean.total_cmp(&means[b].mean)).unwrap_or(0);
+    let (means, imax) = mean_gains(points, gain);
     let (r0, g0) = (points[imax].0, means[imax].mean);
     let (mut gain_peak, mut ratio_peak) = (g0, r0);
     if imax > 0 && imax + 1 < points.len() {
-        // parabola y = 1/G² through three points in u = Ω² (unequal spacing: divided differences)
-        let (u1, u2, u3) = (points[imax - 1].0.powi(2), r0 * r0, points[imax + 1].0.powi(2));
-        let (y1, y2, y3) = (means[imax - 1].mean.powi(-2), g0.powi(-2), means[imax + 1].mean.powi(-2));
-        let d12 = (y2 - y1) / (u2 - u1);
-        let d23 = (y3 - y2) / (u3 - u2);
-        let a = (d23 - d12) / (u3 - u1);
-        if a > 0.0 && g0 > 0.0 {
-            // y(u) = y1 + d12 (u − u1) + a (u − u1)(u − u2), so y'(u) = d12 + a (2u − u1 − u2)
-            let uv = 0.5 * (u1 + u2 - d12 / a);
-            let yv = y1 + d12 * (uv - u1) + a * (uv - u1) * (uv - u2);
-            if uv > u1 && uv < u3 && yv > 0.0 && 1.0 / yv.sqrt() > g0 {
-                gain_peak = 1.0 / yv.sqrt();
-                ratio_peak = uv.sqrt();
-            }
+        // the SDOF fit (1/|G|² quadratic in Ω²) through the maximum and its two neighbours: exact interpolation
+        let three = imax - 1..=imax + 1;
+        let fit = find_peak(
+            &points[three.clone()].iter().map(|p| p.0).collect::<Vec<_>>(),
+            &means[three].iter().map(|m| m.mean).collect::<Vec<_>>(),
+        );
+        if fit.fitted && fit.gain > g0 {
+            gain_peak = fit.gain;
+            ratio_peak = fit.frequency_ratio;
         }
     }
     let n = means[imax].n;
     let se = (n >= 2).then(|| means[imax].std / (n as f64).sqrt());
-    let spacing = [imax.checked_sub(1), (imax + 1 < points.len()).then_some(imax + 1)]
-        .into_iter()
-        .flatten()
-        .map(|i| (points[i].0 - r0).abs())
-        .fold(0.0, f64::max);
+    let spacing = neighbours(imax, points.len()).map(|i| (points[i].0 - r0).abs()).fold(0.0, f64::max);
     let zeta_eq = zeta_from_gain(gain_peak);
     SearchPeak {
         gain: gain_peak,
@@ -273,6 +263,18 @@ fn locate<T>(
         runs,
         rounds,
     }
+}
+
+/// The ensemble statistics of the gain at every point, and the index of the largest mean.
+fn mean_gains<T>(points: &[(f64, Vec<T>)], gain: &impl Fn(&T) -> f64) -> (Vec<Stats>, usize) {
+    let means: Vec<Stats> = points.iter().map(|p| Stats::of(&p.1.iter().map(gain).collect::<Vec<_>>())).collect();
+    let imax = (0..points.len()).max_by(|&a, &b| means[a].mean.total_cmp(&means[b].mean)).unwrap_or(0);
+    (means, imax)
+}
+
+/// The indices next to `i` among `len` points.
+fn neighbours(i: usize, len: usize) -> impl Iterator<Item = usize> {
+    [i.checked_sub(1), (i + 1 < len).then_some(i + 1)].into_iter().flatten()
 }
 
 /// A batch runner on the rayon pool: every request of a round in parallel, results in request order.
