@@ -306,12 +306,28 @@ fn safe_depth(path: &PathBuf, out: Option<&PathBuf>, quiet: bool) -> anyhow::Res
             return Ok(ExitCode::from(EXIT_BAD_INPUT));
         }
     };
+    let confidence = match doc.confidence() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {}: {} ({})", path.display(), e.reason, e.pointer);
+            return Ok(ExitCode::from(EXIT_BAD_INPUT));
+        }
+    };
     let bar = progress_bar(quiet, "safe depth")?;
-    let result = boresim::jobs::stability::safe_depth(&job, &query, &Bar(bar.clone()), &NeverCancel);
+    let result = boresim::jobs::stability::safe_depth(&job, &query, &Bar(bar.clone()), &NeverCancel).and_then(|r| {
+        let cl = confidence
+            .as_ref()
+            .map(|c| boresim::jobs::stability::confident_limit(&job, query.spindle_speed_rpm, c))
+            .transpose()?;
+        Ok((r, cl))
+    });
     bar.finish_and_clear();
     match result {
-        Ok((sd, (modes, zeta))) => {
-            let doc = SafeDepthResultDoc::new(&sd, &modes, zeta);
+        Ok(((sd, (modes, zeta)), cl)) => {
+            let mut doc = SafeDepthResultDoc::new(&sd, &modes, zeta);
+            if let Some(cl) = &cl {
+                doc = doc.with_confidence(cl);
+            }
             finite_or_fail(&doc)?;
             let json = serde_json::to_string_pretty(&doc).context("serialising the result")?;
             write_output(out, json)?;

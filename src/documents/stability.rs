@@ -7,9 +7,10 @@ use super::bar::{BarDoc, ClampDoc, ModelDoc, boring_bar};
 use super::forced::{DamperDoc, ExcitationDoc, FrfSweepJobDoc, PeakSearchDoc, RatioRangeDoc, SimulationDoc};
 use super::{DtoError, JobDocument};
 use crate::jobs::forced::FrfSweepJob;
-use crate::jobs::stability::{ModeSource, StabilityJob, StabilityOutput, ZetaEq};
+use crate::jobs::stability::{Confidence, ConfidentLimit, ModeSource, StabilityJob, StabilityOutput, ZetaEq};
 use crate::physics::stability::{
-    BetterSpeedKind, EnvelopePoint, Mode, SafeDepth, SafeDepthQuery, SpeedRange, rpm_from_cutting_speed,
+    BetterSpeedKind, EnvelopePoint, Mode, ModeUncertainty, SafeDepth, SafeDepthQuery, SpeedRange,
+    rpm_from_cutting_speed,
 };
 
 /// A measured (tap-test) or given mode at the tool point.
@@ -22,6 +23,50 @@ pub struct ToolModeDoc {
     /// α_j from the chip-thickness normal [deg]; default 0.
     #[serde(default)]
     pub direction_deg: f64,
+    /// Standard uncertainties of f_n, k and ζ (as a recording analysis reports them, or by hand), for a safe depth
+    /// at a `confidence`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<ModeUncertaintyDoc>,
+}
+
+/// Standard uncertainties of one mode (each ≥ 0, default 0: known exactly).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ModeUncertaintyDoc {
+    #[serde(default)]
+    pub natural_frequency_hz: f64,
+    #[serde(default)]
+    pub stiffness_n_m: f64,
+    #[serde(default)]
+    pub damping_ratio: f64,
+}
+
+/// A safe depth at a confidence: the limit it rests on is exceeded by the true one with this probability, under the
+/// modes' stated uncertainties (seeded Monte Carlo, with the linearised value beside it).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ConfidenceDoc {
+    /// In (0.5, 1), e.g. 0.95.
+    pub probability: f64,
+    /// Monte Carlo draws (100…100000); default 2000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draws: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+}
+
+/// The answer's part at a confidence.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct SafeDepthConfidenceDoc {
+    pub probability: f64,
+    /// The (1 − probability) quantile of the limit at this speed [m] (Monte Carlo) …
+    pub limit_depth_m: f64,
+    /// … that over the safety factor [m]: the safe depth at this confidence.
+    pub safe_depth_m: f64,
+    /// The same quantile from the linearised limit (normal with `linearised_std_m`) [m].
+    pub linearised_limit_depth_m: f64,
+    pub linearised_std_m: f64,
+    pub draws: usize,
 }
 
 /// Either explicit modes, or the number of bar modes to use with `bar` + `clamp`.
@@ -340,6 +385,9 @@ pub struct SafeDepthRequestDoc {
     /// Where to look for speeds that allow deeper cuts; default 0.5 … 1.5 × the speed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub search_range_rpm: Option<RpmRangeDoc>,
+    /// Also the safe depth at this confidence (explicit modes with `uncertainty`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<ConfidenceDoc>,
 }
 
 fn two_modes() -> ModesDoc {
@@ -359,6 +407,33 @@ impl SafeDepthRequestDoc {
             damper_sweep: self.damper_sweep.as_ref(),
             insert: self.insert.as_ref(),
         }
+    }
+
+    /// The confidence request, with the explicit modes' uncertainties; `None` without `confidence`.
+    pub fn confidence(&self) -> Result<Option<Confidence>, DtoError> {
+        let Some(c) = &self.confidence else { return Ok(None) };
+        let ModesDoc::List(list) = &self.modes else {
+            return Err(DtoError::new(
+                "/confidence",
+                "a confidence needs explicit modes with their uncertainty (a bar model's modes have none)".into(),
+            ));
+        };
+        Ok(Some(Confidence {
+            uncertainties: list
+                .iter()
+                .map(|m| {
+                    let u = m.uncertainty.unwrap_or_default();
+                    ModeUncertainty {
+                        natural_frequency_hz: u.natural_frequency_hz,
+                        stiffness_n_m: u.stiffness_n_m,
+                        damping_ratio: u.damping_ratio,
+                    }
+                })
+                .collect(),
+            probability: c.probability,
+            draws: c.draws.unwrap_or(2000),
+            seed: c.seed.unwrap_or(1),
+        }))
     }
 
     /// The impact-damper FRF sweep whose ζ_eq this request needs, as a job document (its canonical form is the key
@@ -495,6 +570,7 @@ fn modes_doc(m: &[Mode]) -> Vec<ToolModeDoc> {
             stiffness_n_m: m.stiffness_n_m,
             damping_ratio: m.damping_ratio,
             direction_deg: m.direction_deg,
+            uncertainty: None,
         })
         .collect()
 }
@@ -565,6 +641,9 @@ pub struct SafeDepthResultDoc {
     /// located peak gain, the safe side) or `grid_sdof_fit` (a `frequency_ratio` grid's SDOF fit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zeta_eq_basis: Option<String>,
+    /// With `confidence`: the safe depth at that confidence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<SafeDepthConfidenceDoc>,
     /// With `?plots=true`: the stability limit over the search range that the answer was read from.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub envelope: Vec<EnvelopePointDoc>,
@@ -575,6 +654,19 @@ pub struct SafeDepthResultDoc {
 }
 
 impl SafeDepthResultDoc {
+    /// The same answer with its safe depth at a confidence.
+    pub fn with_confidence(mut self, c: &ConfidentLimit) -> Self {
+        self.confidence = Some(SafeDepthConfidenceDoc {
+            probability: c.probability,
+            limit_depth_m: c.limit_m,
+            safe_depth_m: c.limit_m / self.safety_factor,
+            linearised_limit_depth_m: c.linearised_limit_m,
+            linearised_std_m: c.linearised_std_m,
+            draws: c.draws,
+        });
+        self
+    }
+
     /// The same answer with its envelope (the plot is drawn by the render layer from it).
     pub fn with_envelope(mut self, sd: &SafeDepth) -> Self {
         self.envelope = sd.envelope.iter().map(EnvelopePointDoc::from).collect();
@@ -611,6 +703,7 @@ impl SafeDepthResultDoc {
             modes: modes_doc(modes),
             zeta_eq: zeta_eq.map(|z| z.value),
             zeta_eq_basis: zeta_eq.map(|z| z.basis.as_str().to_string()),
+            confidence: None,
             envelope: Vec::new(),
             plots: Default::default(),
         }

@@ -12,8 +12,8 @@ use super::JobError;
 use super::forced::{FrfSweepJob, FrfSweepOutput, run_sweep};
 use crate::physics::beam::{BoringBar, ModalSolution};
 use crate::physics::stability::{
-    Mode, SafeDepth, SafeDepthQuery, SpeedRange, StabilityDiagram, StabilityError, StabilityProblem,
-    safe_depth as kernel_safe_depth, stability_diagram,
+    BandQuery, Mode, ModeUncertainty, SafeDepth, SafeDepthQuery, SpeedRange, StabilityDiagram, StabilityError,
+    StabilityProblem, limit_band, safe_depth as kernel_safe_depth, stability_diagram,
 };
 use crate::physics::{Cancel, Progress};
 
@@ -233,4 +233,70 @@ pub fn safe_depth(
     let (modes, zeta_eq) = modes(job, progress, cancel)?;
     let sd = kernel_safe_depth(&problem(job, modes.clone()), query).map_err(job_error)?;
     Ok((sd, (modes, zeta_eq)))
+}
+
+/// A safe depth at a confidence: the modes' standard uncertainties and how to propagate them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Confidence {
+    /// One per explicit mode.
+    pub uncertainties: Vec<ModeUncertainty>,
+    /// c in (0.5, 1): the limit the answer rests on is exceeded by the true one with probability c.
+    pub probability: f64,
+    pub draws: usize,
+    pub seed: u64,
+}
+
+/// The stability limit at one speed at a confidence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConfidentLimit {
+    pub probability: f64,
+    pub nominal_limit_m: f64,
+    /// The (1 − c) quantile of the limit, Monte Carlo and linearised.
+    pub limit_m: f64,
+    pub linearised_limit_m: f64,
+    pub linearised_std_m: f64,
+    pub draws: usize,
+}
+
+/// The limit of an explicit-mode job at `spindle_speed_rpm` at the confidence (the band kernel at one speed).
+pub fn confident_limit(job: &StabilityJob, spindle_speed_rpm: f64, c: &Confidence) -> Result<ConfidentLimit, JobError> {
+    let ModeSource::Explicit(modes) = &job.source else {
+        return Err(JobError::Invalid {
+            field: "confidence".into(),
+            reason: "a confidence needs explicit modes with their uncertainty (a bar model's modes have none)".into(),
+        });
+    };
+    if !(c.probability.is_finite() && c.probability > 0.5 && c.probability < 1.0) {
+        return Err(JobError::Invalid {
+            field: "confidence.probability".into(),
+            reason: format!("must be in (0.5, 1), got {}", c.probability),
+        });
+    }
+    if !(100..=crate::physics::stability::MAX_DRAWS).contains(&c.draws) {
+        return Err(JobError::Invalid {
+            field: "confidence.draws".into(),
+            reason: format!("must be 100…{}, got {}", crate::physics::stability::MAX_DRAWS, c.draws),
+        });
+    }
+    let q = BandQuery {
+        spindle_speeds_rpm: vec![spindle_speed_rpm],
+        probabilities: vec![1.0 - c.probability],
+        draws: c.draws,
+        seed: c.seed,
+    };
+    let band = limit_band(&problem(job, modes.clone()), &c.uncertainties, &q).map_err(|e| match job_error(e) {
+        JobError::Invalid { field, reason } if field.starts_with("uncertainty") => JobError::Invalid {
+            field: field.replacen("uncertainty[", "modes[", 1).replacen("].", "].uncertainty.", 1),
+            reason,
+        },
+        other => other,
+    })?;
+    Ok(ConfidentLimit {
+        probability: c.probability,
+        nominal_limit_m: band.nominal_m[0],
+        limit_m: band.monte_carlo_m[0][0],
+        linearised_limit_m: band.linearised_m[0][0],
+        linearised_std_m: band.linearised_std_m[0],
+        draws: band.draws,
+    })
 }

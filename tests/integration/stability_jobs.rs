@@ -130,3 +130,56 @@ fn textbook_two_mode_shaping_example_matches_the_oriented_frf_scan() {
     let factors: Vec<f64> = r["directional_factors"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert!((factors[0] - 0.75).abs() < 1e-12 && (factors[1] - 0.5).abs() < 1e-12, "{factors:?}");
 }
+
+/// Issue 15 item 5 through the safe-depth document: tap-test modes with standard uncertainties and a confidence
+/// give a safe depth at that confidence below the nominal one, the Monte Carlo and linearised limits beside each
+/// other; a confidence without uncertainty-bearing modes, and a bad uncertainty, are refused by field.
+#[test]
+fn safe_depth_at_a_confidence() {
+    let req = json!({
+        "modes": [{"natural_frequency_hz": 725.0, "stiffness_n_m": 1.2e6, "damping_ratio": 0.02,
+                   "uncertainty": {"natural_frequency_hz": 1.5, "stiffness_n_m": 3.6e4, "damping_ratio": 0.001}}],
+        "cutting": {"specific_cutting_force_n_m2": 2e9, "spindle_speed_rpm": 9000, "safety_factor": 1.5},
+        "confidence": {"probability": 0.95, "draws": 2000, "seed": 3}
+    });
+    let doc: SafeDepthRequestDoc = serde_json::from_value(req.clone()).unwrap();
+    let (job, q) = doc.to_job(None).unwrap();
+    let c = doc.confidence().unwrap().expect("asked for");
+    let (sd, _) = jobs::stability::safe_depth(&job, &q, &NoProgress, &NeverCancel).unwrap();
+    let cl = jobs::stability::confident_limit(&job, q.spindle_speed_rpm, &c).unwrap();
+    assert!(
+        (cl.nominal_limit_m / sd.limit_depth_m - 1.0).abs() < 1e-9,
+        "{} vs {}",
+        cl.nominal_limit_m,
+        sd.limit_depth_m
+    );
+    assert!(cl.limit_m < sd.limit_depth_m, "the 95 % limit lies below the nominal one");
+    assert!(
+        (cl.limit_m / cl.linearised_limit_m - 1.0).abs() < 0.05,
+        "MC {} vs linearised {}",
+        cl.limit_m,
+        cl.linearised_limit_m
+    );
+    // the same answer again (seeded)
+    assert_eq!(cl, jobs::stability::confident_limit(&job, q.spindle_speed_rpm, &c).unwrap());
+
+    let mut bar = example("safe_depth_ld7_standard.json");
+    bar["confidence"] = json!({"probability": 0.95});
+    let e = serde_json::from_value::<SafeDepthRequestDoc>(bar).unwrap().confidence().unwrap_err();
+    assert_eq!(e.pointer, "/confidence", "{}", e.reason);
+    let mut neg = req.clone();
+    neg["modes"][0]["uncertainty"]["damping_ratio"] = json!(-0.001);
+    let doc: SafeDepthRequestDoc = serde_json::from_value(neg).unwrap();
+    let (job, q) = doc.to_job(None).unwrap();
+    let err =
+        jobs::stability::confident_limit(&job, q.spindle_speed_rpm, &doc.confidence().unwrap().unwrap()).unwrap_err();
+    let p = boresim::documents::job_error_pointer(&err).expect("a field error");
+    assert_eq!(p.pointer, "/modes/0/uncertainty/damping_ratio", "{}", p.reason);
+    let mut half = req;
+    half["confidence"]["probability"] = json!(0.4);
+    let doc: SafeDepthRequestDoc = serde_json::from_value(half).unwrap();
+    let (job, q) = doc.to_job(None).unwrap();
+    let err =
+        jobs::stability::confident_limit(&job, q.spindle_speed_rpm, &doc.confidence().unwrap().unwrap()).unwrap_err();
+    assert_eq!(boresim::documents::job_error_pointer(&err).unwrap().pointer, "/confidence/probability");
+}

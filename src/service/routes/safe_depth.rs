@@ -17,7 +17,7 @@ use crate::documents::api::{JobStatusDoc, JobStatusKind, SafeDepthPendingDoc, Sa
 use crate::documents::job_error_pointer;
 use crate::documents::stability::{SafeDepthRequestDoc, SafeDepthResultDoc};
 use crate::jobs::JobError;
-use crate::jobs::stability::{ZetaBasis, ZetaEq, safe_depth as compute_safe_depth};
+use crate::jobs::stability::{ZetaBasis, ZetaEq, confident_limit, safe_depth as compute_safe_depth};
 use crate::physics::NoProgress;
 use crate::service::extract::JsonBody;
 use crate::service::finite::first_non_finite;
@@ -74,6 +74,7 @@ pub async fn safe_depth(
         }
     };
     let (job, query) = req.to_job(zeta_eq.map(|z| z.0))?;
+    let confidence = req.confidence()?;
     let doc = on_sync_pool(&s, move |cancel| {
         let (sd, (modes, zeta)) = compute_safe_depth(&job, &query, &NoProgress, cancel).map_err(|e| match e {
             JobError::Cancelled => ApiError::ComputeFailed("cancelled".into()),
@@ -85,6 +86,13 @@ pub async fn safe_depth(
         // the job saw the cached ζ as given; the answer names where the cache got it
         let zeta = zeta.map(|z| ZetaEq { basis: zeta_eq.map_or(z.basis, |c| c.1), ..z });
         let mut doc = SafeDepthResultDoc::new(&sd, &modes, zeta);
+        if let Some(c) = &confidence {
+            let cl = confident_limit(&job, query.spindle_speed_rpm, c).map_err(|e| match job_error_pointer(&e) {
+                Some(p) => ApiError::invalid_field(p.pointer, p.reason),
+                None => ApiError::ComputeFailed(format!("the safe depth at a confidence: {e}")),
+            })?;
+            doc = doc.with_confidence(&cl);
+        }
         if with_plots {
             doc = doc.with_envelope(&sd);
         }
