@@ -512,15 +512,19 @@ async fn run_unit(shared: Arc<Shared>, claim: Claim, permit: tokio::sync::OwnedS
             (Some(Outcome::Failed(serde_json::to_string(&doc).unwrap_or_default())), "failed")
         }
     };
-    match outcome {
+    // the outcome label says what is durable: a result computed but not stored (lease lost, store unreachable,
+    // the server stopping meanwhile) is computed again by whoever claims the unit next, so it is not "succeeded"
+    let stored = match outcome {
         Some(o) => record(&shared, claim.key, o, &span).await,
         None if why == Stop::Shutdown => {
             if let Err(e) = shared.store.release(&shared.lease, claim.key).await {
                 tracing::warn!(parent: &span, error = %e, "could not release the lease; it will expire instead");
             }
+            true
         }
-        None => {}
-    }
+        None => true,
+    };
+    let label = if stored { label } else { "unrecorded" };
     metrics::histogram!("boresim_job_duration_seconds", "kind" => claim.kind.clone(),
         "unit" => unit_label(&claim.key), "outcome" => label)
     .record(started.elapsed().as_secs_f64());
@@ -529,20 +533,21 @@ async fn run_unit(shared: Arc<Shared>, claim: Claim, permit: tokio::sync::OwnedS
     shared.unit_ended.notify_waiters();
 }
 
-/// Write an outcome, retrying a few times through short database outages (a result is worth keeping).
-async fn record(shared: &Shared, key: UnitKey, outcome: Outcome, span: &tracing::Span) {
+/// Write an outcome, retrying a few times through short database outages (a result is worth keeping); whether it
+/// was stored.
+async fn record(shared: &Shared, key: UnitKey, outcome: Outcome, span: &tracing::Span) -> bool {
     let mut delay = Duration::from_millis(200);
     for attempt in 1..=5 {
         match shared.store.complete(&shared.lease, key, outcome.clone()).await {
             Ok(Completion::LastPart) => {
                 // the merge is claimable now; this process may take it at once
                 shared.wake.notify_one();
-                return;
+                return true;
             }
-            Ok(Completion::Recorded) => return,
+            Ok(Completion::Recorded) => return true,
             Ok(Completion::LeaseLost) => {
                 tracing::warn!(parent: span, "lease lost before the result was stored; discarded");
-                return;
+                return false;
             }
             Err(e) if attempt < 5 => {
                 tracing::warn!(parent: span, error = %e, attempt, "storing the outcome failed; retrying");
@@ -554,4 +559,5 @@ async fn record(shared: &Shared, key: UnitKey, outcome: Outcome, span: &tracing:
             }
         }
     }
+    false
 }
