@@ -25,6 +25,7 @@
 
 use super::error::{SignalError, check_finite, check_sample_rate};
 use super::spectrum::real_fft;
+use super::stats::quantile_sorted;
 
 /// Noise power spectral density of a channel, on the segment grid.
 #[derive(Debug, Clone, PartialEq)]
@@ -145,17 +146,6 @@ pub fn noise_floor(x: &[f64], sample_rate_hz: f64) -> Result<NoiseFloor, SignalE
     }
     let df = sample_rate_hz / l as f64;
     Ok(NoiseFloor { frequency_hz: (0..bins).map(|k| k as f64 * df).collect(), psd, segment_len: l, segments })
-}
-
-/// Linear-interpolated quantile `p` of an ascending slice.
-fn quantile_sorted(v: &[f64], p: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    let x = p * (v.len() - 1) as f64;
-    let i = x.floor() as usize;
-    let t = x - i as f64;
-    if i + 1 < v.len() { v[i] * (1.0 - t) + v[i + 1] * t } else { v[i] }
 }
 
 /// `P(Gamma(n, 1) > t)` = e^{−t} Σ_{k<n} t^k / k! (the upper tail of a sum of n unit exponentials).

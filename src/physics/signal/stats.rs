@@ -21,6 +21,18 @@ pub fn median(values: &[f64]) -> Option<f64> {
     Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
 }
 
+/// Linear-interpolated quantile `p` in [0, 1] of an ascending slice (between order statistics, "type 7"; 0 for
+/// an empty slice).
+pub fn quantile_sorted(v: &[f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let x = p * (v.len() - 1) as f64;
+    let i = x.floor() as usize;
+    let t = x - i as f64;
+    if i + 1 < v.len() { v[i] * (1.0 - t) + v[i + 1] * t } else { v[i] }
+}
+
 /// Median and the normal-consistent median absolute deviation about it (1.4826 · MAD, the standard deviation of
 /// Gaussian data, robust to a decay or a hit in the record); `None` if empty or if any value is NaN.
 pub fn median_mad(values: &[f64]) -> Option<(f64, f64)> {

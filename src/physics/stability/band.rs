@@ -24,6 +24,7 @@ use super::error::{StabilityError, require_positive};
 use super::grid::ChatterGrid;
 use super::model::{Mode, StabilityProblem, validate_problem};
 use super::{check_lobe_count, error::require_finite};
+use crate::physics::signal::stats::quantile_sorted;
 
 /// Standard uncertainties of one mode's parameters (≥ 0; 0 = known exactly).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -221,13 +222,6 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
-/// Empirical quantile of sorted values (linear between order statistics, "type 7").
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    let h = (sorted.len() - 1) as f64 * p;
-    let (lo, frac) = (h.floor() as usize, h - h.floor());
-    if lo + 1 >= sorted.len() { sorted[sorted.len() - 1] } else { sorted[lo] + frac * (sorted[lo + 1] - sorted[lo]) }
-}
-
 /// The band of the stability limit at the query's speeds.
 pub fn limit_band(p: &StabilityProblem, unc: &[ModeUncertainty], q: &BandQuery) -> Result<LimitBand, StabilityError> {
     check(p, unc, q)?;
@@ -301,7 +295,7 @@ pub fn limit_band(p: &StabilityProblem, unc: &[ModeUncertainty], q: &BandQuery) 
         Vec::new()
     } else {
         per_speed.iter_mut().for_each(|v| v.sort_by(f64::total_cmp));
-        q.probabilities.iter().map(|&pr| per_speed.iter().map(|v| quantile(v, pr)).collect()).collect()
+        q.probabilities.iter().map(|&pr| per_speed.iter().map(|v| quantile_sorted(v, pr)).collect()).collect()
     };
     Ok(LimitBand {
         spindle_speeds_rpm: speeds.clone(),
