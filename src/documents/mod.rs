@@ -7,6 +7,7 @@
 
 pub mod api;
 pub mod bar;
+pub mod cutting;
 pub mod forced;
 pub mod forced_result;
 pub mod manifest;
@@ -89,6 +90,8 @@ pub enum JobDocument {
     ParametricMap(map::ParametricMapJobDoc),
     /// Stability lobe diagram from explicit modes or the bar model (with the damper's ζ_eq when given).
     Stability(stability::StabilityJobDoc),
+    /// One boring cut simulated in time: regenerative chip, tool leaving the cut, verdict and the linear answer.
+    Cutting(Box<cutting::CuttingJobDoc>),
     /// Hammer tests, free decays and cutting records in: frequencies, damping, stiffness, FRFs out.
     RecordingAnalysis(recordings::RecordingAnalysisJobDoc),
     /// Locate, explain and model the mismatch between simulation and measured recordings.
@@ -124,6 +127,7 @@ impl TryFrom<&JobDocument> for JobSpec {
             JobDocument::FrfSweep(d) => JobSpec::FrfSweep(d.try_into()?),
             JobDocument::ParametricMap(d) => JobSpec::ParametricMap(d.try_into()?),
             JobDocument::Stability(d) => JobSpec::Stability(d.try_into()?),
+            JobDocument::Cutting(d) => JobSpec::Cutting(d.as_ref().try_into()?),
             JobDocument::RecordingAnalysis(d) => JobSpec::RecordingAnalysis(d.to_job(&recordings::NoFiles)?),
             JobDocument::Reconcile(d) => JobSpec::Reconcile(Box::new(d.to_job(&recordings::NoFiles)?)),
         })
@@ -139,6 +143,7 @@ pub enum JobResultDoc {
     FrfSweep(forced_result::FrfSweepResultDoc),
     ParametricMap(map::ParametricMapResultDoc),
     Stability(stability::StabilityResultDoc),
+    Cutting(Box<cutting::CuttingResultDoc>),
     RecordingAnalysis(recordings::RecordingAnalysisResultDoc),
     Reconcile(Box<reconcile_result::ReconcileResultDoc>),
 }
@@ -151,6 +156,7 @@ impl From<&JobOutput> for JobResultDoc {
             JobOutput::FrfSweep(f) => JobResultDoc::FrfSweep(f.into()),
             JobOutput::ParametricMap(m) => JobResultDoc::ParametricMap(m.into()),
             JobOutput::Stability(s) => JobResultDoc::Stability(s.into()),
+            JobOutput::Cutting(c) => JobResultDoc::Cutting(Box::new(c.as_ref().into())),
             JobOutput::RecordingAnalysis(r) => JobResultDoc::RecordingAnalysis(r.into()),
             JobOutput::Reconcile(r) => JobResultDoc::Reconcile(Box::new(r.as_ref().into())),
         }

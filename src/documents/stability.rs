@@ -162,17 +162,17 @@ pub struct StabilityJobDoc {
     pub max_points_per_lobe: Option<usize>,
 }
 
-/// The parts a stability-type document shares.
-struct Source<'a> {
-    modes: &'a ModesDoc,
-    bar: Option<&'a BarDoc>,
-    clamp: Option<&'a ClampDoc>,
-    model: Option<&'a ModelDoc>,
-    modal_damping: Option<&'a Vec<f64>>,
-    damper: Option<&'a DamperDoc>,
-    excitation: Option<&'a ExcitationDoc>,
-    damper_sweep: Option<&'a DamperSweepDoc>,
-    insert: Option<&'a InsertDoc>,
+/// The parts a stability-type document shares (also the `cutting` job's).
+pub(super) struct Source<'a> {
+    pub modes: &'a ModesDoc,
+    pub bar: Option<&'a BarDoc>,
+    pub clamp: Option<&'a ClampDoc>,
+    pub model: Option<&'a ModelDoc>,
+    pub modal_damping: Option<&'a Vec<f64>>,
+    pub damper: Option<&'a DamperDoc>,
+    pub excitation: Option<&'a ExcitationDoc>,
+    pub damper_sweep: Option<&'a DamperSweepDoc>,
+    pub insert: Option<&'a InsertDoc>,
 }
 
 impl Source<'_> {
@@ -220,7 +220,7 @@ impl Source<'_> {
         }))
     }
 
-    fn mode_source(&self, zeta_override: Option<f64>) -> Result<ModeSource, DtoError> {
+    pub(super) fn mode_source(&self, zeta_override: Option<f64>) -> Result<ModeSource, DtoError> {
         match self.modes {
             ModesDoc::List(list) => {
                 for (name, present) in
@@ -563,7 +563,7 @@ pub struct StabilityResultDoc {
     pub zeta_eq_basis: Option<String>,
 }
 
-fn modes_doc(m: &[Mode]) -> Vec<ToolModeDoc> {
+pub(super) fn modes_doc(m: &[Mode]) -> Vec<ToolModeDoc> {
     m.iter()
         .map(|m| ToolModeDoc {
             natural_frequency_hz: m.natural_frequency_hz,

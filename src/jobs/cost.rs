@@ -65,6 +65,7 @@ pub fn cost(spec: &JobSpec) -> JobCost {
             let driver = if sweep_units > lobes { "damper" } else { "max_points_per_lobe" };
             JobCost { work_units: lobes + sweep_units, parts: 1, driver }
         }
+        JobSpec::Cutting(job) => cutting(job),
         JobSpec::RecordingAnalysis(job) => {
             // FFTs and fits: roughly linear in the samples read (files are already parsed at validation)
             let samples: usize = job
@@ -79,6 +80,28 @@ pub fn cost(spec: &JobSpec) -> JobCost {
         }
         JobSpec::Reconcile(job) => reconcile(job),
     }
+}
+
+/// A cut: ~0.3 µs per RK4 step and mode (release), the steps fixed by the fastest mode; a bar source is costed
+/// at its first modes' typical 1 kHz (a slender bar's are below), and a damper sweep adds its own cost.
+fn cutting(job: &super::cutting::CuttingJob) -> JobCost {
+    let cut = job.cut();
+    let (modes, f_max, duration) = match job.source() {
+        ModeSource::Explicit(m) => {
+            (m.len(), m.iter().map(|m| m.natural_frequency_hz).fold(0.0, f64::max), job.duration_s(m))
+        }
+        ModeSource::Bar { modes, .. } => (*modes, 1000.0 * *modes as f64, cut.duration_s.unwrap_or(2.0)),
+    };
+    let steps = duration * f_max * f64::from(cut.steps_per_mode_period);
+    let sim = 1.0 + 3e-4 * steps * modes as f64;
+    let sweep_units = match job.source() {
+        ModeSource::Bar { damper_sweep: Some(s), mode1_damping_override: None, .. } => {
+            sweep(s, super::parts(&JobSpec::FrfSweep((**s).clone()))).work_units
+        }
+        _ => 0.0,
+    };
+    let driver = if sweep_units > sim { "damper" } else { "simulation.duration_s" };
+    JobCost { work_units: sim + sweep_units, parts: 1, driver }
 }
 
 /// Reconcile: the recordings are analysed once (linear in samples); then every model (baseline, each candidate,

@@ -5,6 +5,7 @@
 //! job document means the same thing everywhere.
 
 pub mod cost;
+pub mod cutting;
 pub mod forced;
 pub mod impact;
 pub mod map;
@@ -28,6 +29,7 @@ pub enum JobSpec {
     FrfSweep(forced::FrfSweepJob),
     ParametricMap(map::ParametricMapJob),
     Stability(stability::StabilityJob),
+    Cutting(cutting::CuttingJob),
     RecordingAnalysis(recordings::RecordingAnalysisJob),
     Reconcile(Box<reconcile::ReconcileJob>),
 }
@@ -41,6 +43,7 @@ impl JobSpec {
             JobSpec::FrfSweep(_) => "frf_sweep",
             JobSpec::ParametricMap(_) => "parametric_map",
             JobSpec::Stability(_) => "stability",
+            JobSpec::Cutting(_) => "cutting",
             JobSpec::RecordingAnalysis(_) => "recording_analysis",
             JobSpec::Reconcile(_) => "reconcile",
         }
@@ -55,6 +58,7 @@ pub enum JobOutput {
     FrfSweep(forced::FrfSweepOutput),
     ParametricMap(map::ParametricMapOutput),
     Stability(stability::StabilityOutput),
+    Cutting(Box<cutting::CuttingOutput>),
     RecordingAnalysis(recordings::RecordingAnalysisOutput),
     Reconcile(Box<reconcile::ReconcileOutput>),
 }
@@ -97,6 +101,7 @@ pub fn parts(spec: &JobSpec) -> usize {
         JobSpec::Modal(_)
         | JobSpec::ForcedResponse(_)
         | JobSpec::Stability(_)
+        | JobSpec::Cutting(_)
         | JobSpec::RecordingAnalysis(_)
         | JobSpec::Reconcile(_) => 1,
         JobSpec::FrfSweep(j) => forced::sweep_parts(j),
@@ -159,6 +164,7 @@ pub fn run(spec: &JobSpec, progress: &dyn Progress, cancel: &dyn Cancel) -> Resu
         JobSpec::FrfSweep(job) => JobOutput::FrfSweep(forced::run_sweep(job, progress, cancel)?),
         JobSpec::ParametricMap(job) => JobOutput::ParametricMap(map::run(job, progress, cancel)?),
         JobSpec::Stability(job) => JobOutput::Stability(stability::run(job, progress, cancel)?),
+        JobSpec::Cutting(job) => JobOutput::Cutting(Box::new(cutting::run(job, progress, cancel)?)),
         JobSpec::RecordingAnalysis(job) => JobOutput::RecordingAnalysis(recordings::run(job, progress, cancel)?),
         JobSpec::Reconcile(job) => JobOutput::Reconcile(Box::new(reconcile::run(job, progress, cancel)?)),
     };

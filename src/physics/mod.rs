@@ -5,6 +5,7 @@
 
 pub mod beam;
 pub mod contact;
+pub mod cutting;
 pub mod impact;
 pub mod progress;
 pub mod reconcile;

@@ -187,6 +187,56 @@ pub fn tables(doc: &JobResultDoc) -> Vec<Table> {
                     .collect(),
             },
         ],
+        JobResultDoc::Cutting(c) => {
+            let d = &c.detail;
+            let e = &c.envelope;
+            vec![
+                Table {
+                    name: "detail",
+                    title: "End of the run: tool displacement, acceleration and chip thickness against time",
+                    columns: cols(&[
+                        "t_s",
+                        "normal_displacement_m",
+                        "tangent_displacement_m",
+                        "normal_acceleration_m_s2",
+                        "chip_thickness_m",
+                    ]),
+                    rows: (0..d.normal_displacement_m.len())
+                        .map(|i| {
+                            row![
+                                d.from_s + i as f64 * d.sample_interval_s,
+                                d.normal_displacement_m[i],
+                                d.tangent_displacement_m[i],
+                                d.normal_acceleration_m_s2[i],
+                                d.chip_thickness_m[i]
+                            ]
+                        })
+                        .collect(),
+                },
+                Table {
+                    name: "envelope",
+                    title: "The whole run: min and max per time bucket",
+                    columns: cols(&[
+                        "t_s",
+                        "normal_displacement_min_m",
+                        "normal_displacement_max_m",
+                        "normal_acceleration_min_m_s2",
+                        "normal_acceleration_max_m_s2",
+                    ]),
+                    rows: (0..e.time_s.len())
+                        .map(|i| {
+                            row![
+                                e.time_s[i],
+                                e.normal_displacement_min_m[i],
+                                e.normal_displacement_max_m[i],
+                                e.normal_acceleration_min_m_s2[i],
+                                e.normal_acceleration_max_m_s2[i]
+                            ]
+                        })
+                        .collect(),
+                },
+            ]
+        }
         JobResultDoc::RecordingAnalysis(r) => {
             let z = |d: &Option<crate::documents::recordings::DampingDoc>| d.as_ref().map(|d| d.damping_ratio);
             vec![

@@ -54,6 +54,7 @@ pub fn kind_of(doc: &JobResultDoc) -> &'static str {
         JobResultDoc::FrfSweep(_) => "frf_sweep",
         JobResultDoc::ParametricMap(_) => "parametric_map",
         JobResultDoc::Stability(_) => "stability",
+        JobResultDoc::Cutting(_) => "cutting",
         JobResultDoc::RecordingAnalysis(_) => "recording_analysis",
         JobResultDoc::Reconcile(_) => "reconcile",
     }

@@ -6,6 +6,7 @@ use super::chart::{Heatmap, Mark, Marker, RefLine, Region, Series, XyChart, colo
 use super::recordings;
 use super::{Draw, PlotEntry, PlotSpec, RenderError};
 use crate::documents::JobResultDoc;
+use crate::documents::cutting::CuttingResultDoc;
 use crate::documents::forced_result::{ForcedResponseResultDoc, FrfSweepResultDoc};
 use crate::documents::map::{MapParameterDoc, ParametricMapResultDoc};
 use crate::documents::modal::ModalResultDoc;
@@ -27,6 +28,7 @@ pub(super) fn specs(doc: &JobResultDoc) -> Vec<PlotSpec<'_>> {
         JobResultDoc::FrfSweep(s) => sweep(s),
         JobResultDoc::ParametricMap(m) => map(m),
         JobResultDoc::Stability(s) => stability(s),
+        JobResultDoc::Cutting(c) => cutting(c),
         JobResultDoc::RecordingAnalysis(r) => recordings::specs(r),
         JobResultDoc::Reconcile(r) => r
             .plots
@@ -585,6 +587,103 @@ pub fn safe_depth(d: &SafeDepthResultDoc) -> Result<String, RenderError> {
                 color: RGBColor(120, 120, 120),
             },
         ],
+        ..XyChart::default()
+    }
+    .svg()
+}
+
+// -------------------------------------------------------------------------------------------------------- cutting
+
+fn cutting(c: &CuttingResultDoc) -> Vec<PlotSpec<'_>> {
+    vec![
+        spec("vibration", "Tool vibration over the whole run (min/max envelope)", Box::new(move || cut_envelope(c))),
+        spec("detail", "End of the run: displacement and chip thickness", Box::new(move || cut_detail(c))),
+        spec("acceleration", "Tool acceleration over the whole run (min/max envelope)", Box::new(move || cut_acc(c))),
+    ]
+}
+
+fn cut_title(c: &CuttingResultDoc) -> String {
+    let growth = c.growth.as_ref().map(|g| format!(", growth {:+.2} 1/s", g.rate_per_s)).unwrap_or_default();
+    let linear = c.linear.as_ref().map(|l| format!(", a/a_lim {:.2} (linear)", l.depth_ratio)).unwrap_or_default();
+    format!("{}: a_p {}, n {:.0} rpm{growth}{linear}", c.verdict, depth_text(c.depth_of_cut_m), c.spindle_speed_rpm)
+}
+
+fn cut_envelope(c: &CuttingResultDoc) -> Result<String, RenderError> {
+    let e = &c.envelope;
+    let t: Vec<f64> = e.time_s.iter().map(|t| t * MM).collect();
+    let lower: Vec<(f64, f64)> = t.iter().zip(&e.normal_displacement_min_m).map(|(t, y)| (*t, y * UM)).collect();
+    let upper: Vec<f64> = e.normal_displacement_max_m.iter().map(|y| y * UM).collect();
+    XyChart {
+        title: cut_title(c),
+        x_label: "time t [ms]".into(),
+        y_label: "tool displacement along the chip-thickness normal y [µm]".into(),
+        series: vec![Series {
+            label: "min … max of y".into(),
+            points: lower,
+            mark: Mark::Band(upper),
+            color: color(0),
+        }],
+        lines: vec![
+            RefLine {
+                at: c.steady_deflection_m * UM,
+                vertical: false,
+                label: "steady deflection".into(),
+                color: color(1),
+            },
+            RefLine { at: c.settled_from_s * MM, vertical: true, label: "settled window".into(), color: color(7) },
+        ],
+        ..XyChart::default()
+    }
+    .svg()
+}
+
+fn cut_acc(c: &CuttingResultDoc) -> Result<String, RenderError> {
+    let e = &c.envelope;
+    let lower: Vec<(f64, f64)> =
+        e.time_s.iter().zip(&e.normal_acceleration_min_m_s2).map(|(t, a)| (t * MM, *a)).collect();
+    XyChart {
+        title: format!(
+            "RMS acceleration {:.1} m/s² in the settled window (shop-floor limit {:.0} m/s²)",
+            c.rms_acceleration_m_s2, c.rms_acceleration_limit_m_s2
+        ),
+        x_label: "time t [ms]".into(),
+        y_label: "tool acceleration along the normal [m/s²]".into(),
+        series: vec![Series {
+            label: "min … max of the acceleration".into(),
+            points: lower,
+            mark: Mark::Band(e.normal_acceleration_max_m_s2.clone()),
+            color: color(2),
+        }],
+        lines: vec![RefLine {
+            at: c.settled_from_s * MM,
+            vertical: true,
+            label: "settled window".into(),
+            color: color(7),
+        }],
+        ..XyChart::default()
+    }
+    .svg()
+}
+
+fn cut_detail(c: &CuttingResultDoc) -> Result<String, RenderError> {
+    let d = &c.detail;
+    let t = |i: usize| (d.from_s + i as f64 * d.sample_interval_s) * MM;
+    let y = d.normal_displacement_m.iter().enumerate().map(|(i, y)| (t(i), y * UM)).collect();
+    let h = d.chip_thickness_m.iter().enumerate().map(|(i, h)| (t(i), h * UM)).collect();
+    let f = c.chatter_frequency_hz.map(|f| format!(", dominant {f:.1} Hz")).unwrap_or_default();
+    XyChart {
+        title: format!(
+            "Last {:.1} ms{f}; out of the cut {:.1} % of the settled window",
+            t(d.normal_displacement_m.len()) - t(0),
+            100.0 * c.out_of_cut_fraction
+        ),
+        x_label: "time t [ms]".into(),
+        y_label: "displacement y, chip thickness h [µm]".into(),
+        series: vec![
+            Series::line("tool displacement y along the normal", y, color(0)),
+            Series::line("chip thickness h (< 0: out of the cut)", h, color(1)),
+        ],
+        lines: vec![RefLine { at: 0.0, vertical: false, label: "h = 0".into(), color: color(7) }],
         ..XyChart::default()
     }
     .svg()

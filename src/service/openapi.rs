@@ -68,6 +68,7 @@ pub const EXAMPLES: &[(&str, &str)] = &[
     ("parametric_map_ld7_gap_force", include_str!("../../examples/thesis/parametric_map_ld7_gap_force.json")),
     ("stability_ld7_standard", include_str!("../../examples/thesis/stability_ld7_standard.json")),
     ("stability_ld7_impact_damper", include_str!("../../examples/thesis/stability_ld7_impact_damper.json")),
+    ("cutting_ld45_standard", include_str!("../../examples/thesis/cutting_ld45_standard.json")),
     ("modal_table2_ld3", include_str!("../../examples/thesis/modal_table2_ld3.json")),
     ("modal_table2_ld4", include_str!("../../examples/thesis/modal_table2_ld4.json")),
     ("modal_table2_ld5", include_str!("../../examples/thesis/modal_table2_ld5.json")),

@@ -13,6 +13,7 @@ mod bad_recordings;
 mod burst;
 mod cli;
 mod crash;
+mod cutting_jobs;
 mod format_properties;
 mod hammer_control;
 mod http_api;

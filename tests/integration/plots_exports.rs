@@ -149,6 +149,7 @@ async fn every_kind_has_plots_and_exports() {
     let docs: Vec<(&str, Value)> = vec![
         ("modal", modal_doc()),
         ("stability", example("stability_ld7_standard")),
+        ("cutting", example("cutting_ld45_standard")),
         ("frf_sweep", sweep_doc()),
         ("forced_response", forced_doc()),
         ("parametric_map", map_doc()),
@@ -176,6 +177,7 @@ async fn every_kind_has_plots_and_exports() {
     let names = |k: &str| by_kind[k].1.keys().cloned().collect::<Vec<_>>();
     assert_eq!(names("modal"), ["mode_shapes", "receptance"]);
     assert_eq!(names("stability"), ["chatter_frequency", "lobes"]);
+    assert_eq!(names("cutting"), ["acceleration", "detail", "vibration"]);
     assert_eq!(names("frf_sweep"), ["ensemble_spread", "frf"]);
     assert_eq!(names("forced_response"), ["ball_classes", "ball_trajectories", "time_series", "tip_orbit"]);
     assert_eq!(names("parametric_map"), ["peak_rms", "zeta_eq"]);
@@ -186,7 +188,7 @@ async fn every_kind_has_plots_and_exports() {
 
     // the CLI writes the same files (documents whose files are paths: the examples' directory)
     let scratch = tempfile::tempdir().unwrap();
-    for (kind, doc) in docs.iter().take(5) {
+    for (kind, doc) in docs.iter().take(6) {
         assert_eq!(cli_plots(doc, scratch.path()), by_kind[kind].1, "{kind}: CLI and HTTP plots differ");
     }
     let reconcile_dir = std::path::Path::new(MANIFEST).join("examples/reconcile");

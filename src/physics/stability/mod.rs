@@ -178,6 +178,12 @@ fn mode_min_depths(p: &StabilityProblem, mu: &[f64]) -> Vec<Option<f64>> {
         .collect()
 }
 
+/// Validates the modes, directions and K_f of `p` (and its speed range) by the rules of every stability
+/// computation, for kernels that reuse them (the time-domain cutting simulation).
+pub(crate) fn validate_modes(p: &StabilityProblem) -> Result<(), StabilityError> {
+    model::validate_problem(p).map(|_| ())
+}
+
 /// Computes the stability lobe diagram of `p`.
 pub fn stability_diagram(p: &StabilityProblem) -> Result<StabilityDiagram, StabilityError> {
     let sys = model::validate_problem(p)?;

@@ -77,6 +77,19 @@ const SUMMARIES = {
     dataTable(['mode', 'f [Hz]', 'k [N/µm]', 'ζ [%]', 'direction [°]'],
       (r.modes || []).map((m, i) => [String(i + 1), fmt(m.natural_frequency_hz), nPerUm(m.stiffness_n_m), pct(m.damping_ratio), fmt(m.direction_deg)])),
   ],
+  cutting: (r) => [
+    el('p', { class: 'verdict', text: `${r.verdict} (${r.verdict_basis.replace(/_/g, ' ')})` }),
+    kvTable([
+      ['Cut', `a_p ${mm(r.depth_of_cut_m)} mm, f ${mm(r.feed_m_per_rev)} mm/rev, ${fmt(r.spindle_speed_rpm)} rpm`],
+      r.growth && ['Growth rate of the regenerative mode', `${fmt(r.growth.rate_per_s)} ± ${fmt(r.growth.std_error_per_s, 2)} 1/s`],
+      typeof r.chatter_frequency_hz === 'number' && ['Dominant frequency', `${fmt(r.chatter_frequency_hz)} Hz`],
+      ['RMS acceleration (settled)', `${fmt(r.rms_acceleration_m_s2)} m/s² (shop-floor limit ${fmt(r.rms_acceleration_limit_m_s2)}: ${r.shop_floor_chatter ? 'above' : 'below'})`],
+      ['Out of the cut (settled)', `${fmt(100 * r.out_of_cut_fraction, 3)} %`],
+      r.linear && ['Linear limit at this speed', `${um(r.linear.limit_depth_m)} µm (a/a_lim = ${fmt(r.linear.depth_ratio)}, lobe ${r.linear.lobe_index})`],
+      r.linear && typeof r.linear.root_growth_rate_per_s === 'number' && ['Characteristic root Re s', `${fmt(r.linear.root_growth_rate_per_s)} 1/s at ${fmt(r.linear.root_frequency_hz)} Hz`],
+      ['Simulated', `${fmt(r.duration_s)} s, ${r.steps_per_revolution} steps per revolution`],
+    ]),
+  ],
   recording_analysis: (r) => r.recordings.flatMap((rec) => {
     const damping = (m) => {
       const k = DAMPING_METHODS.find((name) => m.damping[name] && m.damping[name].valid);

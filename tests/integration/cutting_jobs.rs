@@ -1,0 +1,91 @@
+//! The `cutting` job over HTTP: a stable and a chattering cut of a tap-test mode on either side of the linear
+//! limit, the simulated verdicts agreeing with it and the growth rate with the characteristic root, and bad cutting
+//! data rejected with a 422 that names the field.
+
+use crate::common::{Backend, TestDb, TestServer};
+use serde_json::{Value, json};
+
+fn cut(depth_of_cut_m: f64) -> Value {
+    json!({
+        "kind": "cutting",
+        "modes": [{"natural_frequency_hz": 725.0, "stiffness_n_m": 1.2e6, "damping_ratio": 0.02}],
+        "cutting": {"specific_cutting_force_n_m2": 2.0e9, "depth_of_cut_m": depth_of_cut_m,
+                    "feed_m_per_rev": 1.4e-4, "spindle_speed_rpm": 12000},
+        "simulation": {"duration_s": 0.5}
+    })
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cuts_either_side_of_the_limit_and_bad_cutting_data() {
+    let db = TestDb::new(Backend::Sqlite).await;
+    let s = TestServer::start(&db, &[]).await;
+    // The linear limit at 12 000 rpm for this mode is 25.17 µm (lobe 3).
+    let mut results = Vec::new();
+    for depth in [22e-6, 28e-6] {
+        let (status, id) = s.submit(&cut(depth)).await;
+        assert_eq!(status, 202);
+        let job = s.wait_finished(&id).await;
+        assert_eq!(job["status"], "succeeded", "{job}");
+        results.push(s.get_json(&format!("/v1/jobs/{id}/result")).await);
+    }
+    for (r, verdict) in results.iter().zip(["stable", "chatter"]) {
+        assert_eq!(r["kind"], "cutting");
+        assert_eq!(r["verdict"], verdict, "{}", r["verdict_basis"]);
+        let limit = r["linear"]["limit_depth_m"].as_f64().unwrap();
+        assert!((limit / 25.17e-6 - 1.0).abs() < 1e-3, "{limit}");
+        let growth = r["growth"]["rate_per_s"].as_f64().unwrap();
+        let root = r["linear"]["root_growth_rate_per_s"].as_f64().unwrap();
+        assert!((growth / root - 1.0).abs() < 0.1, "growth {growth} vs Re s {root}");
+        let f = r["chatter_frequency_hz"].as_f64().unwrap();
+        assert!((f / r["linear"]["root_frequency_hz"].as_f64().unwrap() - 1.0).abs() < 0.01);
+        assert_eq!(r["detail"]["normal_displacement_m"].as_array().unwrap().len(), 2048);
+        assert!(r["envelope"]["time_s"].as_array().unwrap().len() <= 1000);
+    }
+    assert!(results[0]["rms_acceleration_m_s2"].as_f64() < results[1]["rms_acceleration_m_s2"].as_f64());
+
+    let bad: Vec<(Value, &str)> = vec![
+        (json!({"depth_of_cut_m": -1e-4}), "/cutting/depth_of_cut_m"),
+        (json!({"feed_m_per_rev": 0.0}), "/cutting/feed_m_per_rev"),
+        (json!({"specific_cutting_force_n_m2": 0.0}), "/cutting/specific_cutting_force_n_m2"),
+        (json!({"spindle_speed_rpm": null}), "/cutting/spindle_speed_rpm"),
+        (json!({"spindle_speed_rpm": -3.0}), "/cutting/spindle_speed_rpm"),
+        (json!({"spindle_speed_rpm": null, "cutting_speed_m_min": 360.0}), "/cutting/bore_diameter_m"),
+        (
+            json!({"spindle_speed_rpm": null, "cutting_speed_m_min": 360.0, "bore_diameter_m": -0.04}),
+            "/cutting/bore_diameter_m",
+        ),
+    ];
+    for (patch, pointer) in bad {
+        let mut doc = cut(1e-5);
+        for (k, v) in patch.as_object().unwrap() {
+            if v.is_null() {
+                doc["cutting"].as_object_mut().unwrap().remove(k);
+            } else {
+                doc["cutting"][k] = v.clone();
+            }
+        }
+        let r = s.post_json("/v1/jobs", &doc).await;
+        assert_eq!(r.status(), 422, "{pointer}");
+        let body: Value = r.json().await.unwrap();
+        assert!(body.to_string().contains(pointer), "{pointer}: {body}");
+    }
+    for (sim, pointer) in [
+        (json!({"duration_s": 0.0}), "/simulation/duration_s"),
+        (json!({"duration_s": 1.0e5}), "/simulation/duration_s"),
+        (json!({"steps_per_mode_period": 2}), "/simulation/steps_per_mode_period"),
+        (json!({"rms_acceleration_limit_m_s2": -1.0}), "/simulation/rms_acceleration_limit_m_s2"),
+    ] {
+        let mut doc = cut(1e-5);
+        doc["simulation"] = sim;
+        let r = s.post_json("/v1/jobs", &doc).await;
+        assert_eq!(r.status(), 422, "{pointer}");
+        let body: Value = r.json().await.unwrap();
+        assert!(body.to_string().contains(pointer), "{pointer}: {body}");
+    }
+    let mut doc = cut(1e-5);
+    doc["modes"][0]["damping_ratio"] = json!(1.2);
+    let r = s.post_json("/v1/jobs", &doc).await;
+    assert_eq!(r.status(), 422);
+    assert!(r.text().await.unwrap().contains("/modes/0/damping_ratio"));
+    s.stop().await;
+}
