@@ -8,8 +8,9 @@ use super::bar::{BarDoc, ClampDoc, ModelDoc};
 use super::forced::{DamperDoc, ExcitationDoc};
 use super::stability::{DamperSweepDoc, InsertDoc, ModesDoc, Source, ToolModeDoc, modes_doc};
 use crate::jobs::cutting::{CutSpec, CuttingJob, CuttingOutput, DEFAULT_STEPS};
+use crate::jobs::cutting_scan::{CuttingScanJob, CuttingScanOutput, MAX_AXIS_VALUES, ScanCell};
 use crate::physics::cutting::{Verdict, VerdictBasis};
-use crate::physics::stability::rpm_from_cutting_speed;
+use crate::physics::stability::{Mode, rpm_from_cutting_speed};
 
 /// Buckets of the whole run's min/max envelope.
 pub const ENVELOPE_BUCKETS: usize = 1000;
@@ -339,6 +340,274 @@ impl From<&CuttingOutput> for CuttingResultDoc {
             zeta_eq_basis: o.zeta_eq.map(|z| z.basis.as_str().to_string()),
             envelope: envelope(o),
             detail: detail(o),
+        }
+    }
+}
+
+// ------------------------------------------------------------------------------------------------------ the scan
+
+/// Values of one scan axis: explicit `values`, or `count` values from `from` to `to` (evenly, or geometrically with
+/// `geometric`).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScanAxisDoc {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count: Option<usize>,
+    #[serde(default)]
+    pub geometric: bool,
+}
+
+impl ScanAxisDoc {
+    fn values(&self, pointer: &str) -> Result<Vec<f64>, DtoError> {
+        match (&self.values, self.from, self.to, self.count) {
+            (Some(v), None, None, None) => Ok(v.clone()),
+            (None, Some(from), Some(to), Some(count)) => {
+                if !(1..=MAX_AXIS_VALUES).contains(&count) {
+                    return Err(DtoError::new(
+                        format!("{pointer}/count"),
+                        format!("must be 1…{MAX_AXIS_VALUES}, got {count}"),
+                    ));
+                }
+                if !(from.is_finite() && from > 0.0) {
+                    return Err(DtoError::new(
+                        format!("{pointer}/from"),
+                        format!("must be a finite number > 0, got {from}"),
+                    ));
+                }
+                if !(to.is_finite() && (to > from || (count == 1 && to == from))) {
+                    return Err(DtoError::new(format!("{pointer}/to"), format!("must exceed from ({from}), got {to}")));
+                }
+                Ok((0..count)
+                    .map(|i| {
+                        let x = if count == 1 { 0.0 } else { i as f64 / (count - 1) as f64 };
+                        if self.geometric { from * (to / from).powf(x) } else { from + (to - from) * x }
+                    })
+                    .collect())
+            }
+            _ => Err(DtoError::new(pointer, "give `values`, or `from`, `to` and `count`".into())),
+        }
+    }
+}
+
+/// The scan's cut: K_f and feed (the depth and speed are the axes).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScanCutDoc {
+    pub specific_cutting_force_n_m2: f64,
+    pub feed_m_per_rev: f64,
+}
+
+/// `{"kind": "cutting_scan", ...}`: simulated stability over depth × spindle speed; every cell is a `cutting`
+/// simulation (and a part of the job), the simulated boundary is drawn over the linear lobes.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CuttingScanJobDoc {
+    pub modes: ModesDoc,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bar: Option<BarDoc>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clamp: Option<ClampDoc>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelDoc>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modal_damping: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub insert: Option<InsertDoc>,
+    #[serde(default)]
+    pub force_angle_deg: f64,
+    pub cutting: ScanCutDoc,
+    pub spindle_speed_rpm: ScanAxisDoc,
+    pub depth_of_cut_m: ScanAxisDoc,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simulation: Option<CuttingSimulationDoc>,
+}
+
+impl TryFrom<&CuttingScanJobDoc> for CuttingScanJob {
+    type Error = DtoError;
+    fn try_from(d: &CuttingScanJobDoc) -> Result<Self, DtoError> {
+        let source = Source {
+            modes: &d.modes,
+            bar: d.bar.as_ref(),
+            clamp: d.clamp.as_ref(),
+            model: d.model.as_ref(),
+            modal_damping: d.modal_damping.as_ref(),
+            damper: None,
+            excitation: None,
+            damper_sweep: None,
+            insert: d.insert.as_ref(),
+        };
+        let sim = d.simulation.clone().unwrap_or_default();
+        let speeds = d.spindle_speed_rpm.values("/spindle_speed_rpm")?;
+        let depths = d.depth_of_cut_m.values("/depth_of_cut_m")?;
+        let cut = CutSpec {
+            specific_cutting_force_n_m2: d.cutting.specific_cutting_force_n_m2,
+            depth_of_cut_m: depths.first().copied().unwrap_or(0.0),
+            feed_m_per_rev: d.cutting.feed_m_per_rev,
+            spindle_speed_rpm: speeds.first().copied().unwrap_or(0.0),
+            duration_s: sim.duration_s,
+            steps_per_mode_period: sim.steps_per_mode_period.unwrap_or(DEFAULT_STEPS),
+            rms_acceleration_limit_m_s2: sim.rms_acceleration_limit_m_s2.unwrap_or(100.0),
+        };
+        CuttingScanJob::new(source.mode_source(None)?, d.force_angle_deg, cut, speeds, depths)
+            .map_err(DtoError::from_job)
+    }
+}
+
+fn verdict_str(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Stable => "stable",
+        Verdict::Chatter => "chatter",
+    }
+}
+
+fn basis_str(b: VerdictBasis) -> &'static str {
+    match b {
+        VerdictBasis::GrowthRate => "growth_rate",
+        VerdictBasis::LeftTheCut => "left_the_cut",
+        VerdictBasis::NoGrowthFit => "no_growth_fit",
+    }
+}
+
+/// One simulated cell of a scan (also the persisted part).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct ScanCellDoc {
+    pub index: usize,
+    pub spindle_speed_rpm: f64,
+    pub depth_of_cut_m: f64,
+    /// `stable` or `chatter`.
+    pub verdict: String,
+    pub verdict_basis: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub growth_rate_per_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chatter_frequency_hz: Option<f64>,
+    pub rms_acceleration_m_s2: f64,
+    pub shop_floor_chatter: bool,
+    pub out_of_cut_fraction: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub linear_limit_m: Option<f64>,
+    pub modes: Vec<ToolModeDoc>,
+}
+
+impl From<&ScanCell> for ScanCellDoc {
+    fn from(c: &ScanCell) -> Self {
+        ScanCellDoc {
+            index: c.index,
+            spindle_speed_rpm: c.spindle_speed_rpm,
+            depth_of_cut_m: c.depth_of_cut_m,
+            verdict: verdict_str(c.verdict).into(),
+            verdict_basis: basis_str(c.verdict_basis).into(),
+            growth_rate_per_s: c.growth_rate_per_s,
+            chatter_frequency_hz: c.chatter_frequency_hz,
+            rms_acceleration_m_s2: c.rms_acceleration_m_s2,
+            shop_floor_chatter: c.shop_floor_chatter,
+            out_of_cut_fraction: c.out_of_cut_fraction,
+            linear_limit_m: c.linear_limit_m,
+            modes: modes_doc(&c.modes),
+        }
+    }
+}
+
+impl TryFrom<&ScanCellDoc> for ScanCell {
+    type Error = DtoError;
+    fn try_from(c: &ScanCellDoc) -> Result<Self, DtoError> {
+        let verdict = match c.verdict.as_str() {
+            "stable" => Verdict::Stable,
+            "chatter" => Verdict::Chatter,
+            other => return Err(DtoError::new("/verdict", format!("unknown verdict {other:?}"))),
+        };
+        let verdict_basis = match c.verdict_basis.as_str() {
+            "growth_rate" => VerdictBasis::GrowthRate,
+            "left_the_cut" => VerdictBasis::LeftTheCut,
+            "no_growth_fit" => VerdictBasis::NoGrowthFit,
+            other => return Err(DtoError::new("/verdict_basis", format!("unknown basis {other:?}"))),
+        };
+        Ok(ScanCell {
+            index: c.index,
+            spindle_speed_rpm: c.spindle_speed_rpm,
+            depth_of_cut_m: c.depth_of_cut_m,
+            verdict,
+            verdict_basis,
+            growth_rate_per_s: c.growth_rate_per_s,
+            chatter_frequency_hz: c.chatter_frequency_hz,
+            rms_acceleration_m_s2: c.rms_acceleration_m_s2,
+            shop_floor_chatter: c.shop_floor_chatter,
+            out_of_cut_fraction: c.out_of_cut_fraction,
+            linear_limit_m: c.linear_limit_m,
+            modes: c
+                .modes
+                .iter()
+                .map(|m| Mode {
+                    natural_frequency_hz: m.natural_frequency_hz,
+                    stiffness_n_m: m.stiffness_n_m,
+                    damping_ratio: m.damping_ratio,
+                    direction_deg: m.direction_deg,
+                })
+                .collect(),
+        })
+    }
+}
+
+/// The simulated limit at one scanned speed.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct ScanBoundaryDoc {
+    pub spindle_speed_rpm: f64,
+    /// Deepest stable depth below the shallowest chattering one [m] (absent when the shallowest depth chatters).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stable_depth_m: Option<f64>,
+    /// Shallowest chattering depth [m] (absent when every depth is stable).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chatter_depth_m: Option<f64>,
+    /// Geometric mean of the two [m].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth_m: Option<f64>,
+    /// The linear (lobe) limit at this speed [m].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub linear_limit_m: Option<f64>,
+}
+
+/// Result of a `cutting_scan` job.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct CuttingScanResultDoc {
+    pub spindle_speed_rpm: Vec<f64>,
+    pub depth_of_cut_m: Vec<f64>,
+    /// Speed-major: cell i is speed i / depths, depth i % depths.
+    pub cells: Vec<ScanCellDoc>,
+    pub boundary: Vec<ScanBoundaryDoc>,
+    /// The linear lobes' envelope over the scanned speeds.
+    pub linear_envelope: Vec<super::stability::EnvelopePointDoc>,
+    pub modes: Vec<ToolModeDoc>,
+    pub feed_m_per_rev: f64,
+    pub specific_cutting_force_n_m2: f64,
+}
+
+impl From<&CuttingScanOutput> for CuttingScanResultDoc {
+    fn from(o: &CuttingScanOutput) -> Self {
+        CuttingScanResultDoc {
+            spindle_speed_rpm: o.speeds_rpm.clone(),
+            depth_of_cut_m: o.depths_m.clone(),
+            cells: o.cells.iter().map(ScanCellDoc::from).collect(),
+            boundary: o
+                .boundary
+                .iter()
+                .map(|b| ScanBoundaryDoc {
+                    spindle_speed_rpm: b.spindle_speed_rpm,
+                    stable_depth_m: b.stable_depth_m,
+                    chatter_depth_m: b.chatter_depth_m,
+                    depth_m: b.depth_m,
+                    linear_limit_m: b.linear_limit_m,
+                })
+                .collect(),
+            linear_envelope: o.linear_envelope.iter().map(super::stability::EnvelopePointDoc::from).collect(),
+            modes: modes_doc(&o.modes),
+            feed_m_per_rev: o.feed_m_per_rev,
+            specific_cutting_force_n_m2: o.specific_cutting_force_n_m2,
         }
     }
 }

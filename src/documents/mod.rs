@@ -92,6 +92,8 @@ pub enum JobDocument {
     Stability(stability::StabilityJobDoc),
     /// One boring cut simulated in time: regenerative chip, tool leaving the cut, verdict and the linear answer.
     Cutting(Box<cutting::CuttingJobDoc>),
+    /// Simulated stability over depth × spindle speed (cells are parts), the simulated boundary over the lobes.
+    CuttingScan(Box<cutting::CuttingScanJobDoc>),
     /// Hammer tests, free decays and cutting records in: frequencies, damping, stiffness, FRFs out.
     RecordingAnalysis(recordings::RecordingAnalysisJobDoc),
     /// Locate, explain and model the mismatch between simulation and measured recordings.
@@ -128,6 +130,7 @@ impl TryFrom<&JobDocument> for JobSpec {
             JobDocument::ParametricMap(d) => JobSpec::ParametricMap(d.try_into()?),
             JobDocument::Stability(d) => JobSpec::Stability(d.try_into()?),
             JobDocument::Cutting(d) => JobSpec::Cutting(d.as_ref().try_into()?),
+            JobDocument::CuttingScan(d) => JobSpec::CuttingScan(d.as_ref().try_into()?),
             JobDocument::RecordingAnalysis(d) => JobSpec::RecordingAnalysis(d.to_job(&recordings::NoFiles)?),
             JobDocument::Reconcile(d) => JobSpec::Reconcile(Box::new(d.to_job(&recordings::NoFiles)?)),
         })
@@ -144,6 +147,7 @@ pub enum JobResultDoc {
     ParametricMap(map::ParametricMapResultDoc),
     Stability(stability::StabilityResultDoc),
     Cutting(Box<cutting::CuttingResultDoc>),
+    CuttingScan(Box<cutting::CuttingScanResultDoc>),
     RecordingAnalysis(recordings::RecordingAnalysisResultDoc),
     Reconcile(Box<reconcile_result::ReconcileResultDoc>),
 }
@@ -157,6 +161,7 @@ impl From<&JobOutput> for JobResultDoc {
             JobOutput::ParametricMap(m) => JobResultDoc::ParametricMap(m.into()),
             JobOutput::Stability(s) => JobResultDoc::Stability(s.into()),
             JobOutput::Cutting(c) => JobResultDoc::Cutting(Box::new(c.as_ref().into())),
+            JobOutput::CuttingScan(c) => JobResultDoc::CuttingScan(Box::new(c.as_ref().into())),
             JobOutput::RecordingAnalysis(r) => JobResultDoc::RecordingAnalysis(r.into()),
             JobOutput::Reconcile(r) => JobResultDoc::Reconcile(Box::new(r.as_ref().into())),
         }
@@ -170,6 +175,7 @@ impl From<&JobOutput> for JobResultDoc {
 pub enum PartResultDoc {
     FrfSweep(forced_result::SweepPartDoc),
     MapCell(map::MapCellDoc),
+    ScanCell(Box<cutting::ScanCellDoc>),
 }
 
 impl From<&PartOutput> for PartResultDoc {
@@ -177,6 +183,7 @@ impl From<&PartOutput> for PartResultDoc {
         match p {
             PartOutput::FrfSweep(s) => PartResultDoc::FrfSweep(s.into()),
             PartOutput::MapCell(c) => PartResultDoc::MapCell(c.into()),
+            PartOutput::ScanCell(c) => PartResultDoc::ScanCell(Box::new(c.as_ref().into())),
         }
     }
 }
@@ -187,6 +194,7 @@ impl TryFrom<&PartResultDoc> for PartOutput {
         Ok(match p {
             PartResultDoc::FrfSweep(s) => PartOutput::FrfSweep(s.into()),
             PartResultDoc::MapCell(c) => PartOutput::MapCell(c.into()),
+            PartResultDoc::ScanCell(c) => PartOutput::ScanCell(Box::new(c.as_ref().try_into()?)),
         })
     }
 }

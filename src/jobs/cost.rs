@@ -66,6 +66,11 @@ pub fn cost(spec: &JobSpec) -> JobCost {
             JobCost { work_units: lobes + sweep_units, parts: 1, driver }
         }
         JobSpec::Cutting(job) => cutting(job),
+        JobSpec::CuttingScan(job) => {
+            let cells = super::parts(spec);
+            let per_cell = job.first_cell().map_or(1.0, |c| cutting(&c).work_units);
+            JobCost { work_units: cells as f64 * per_cell, parts: cells, driver: "depth_of_cut_m" }
+        }
         JobSpec::RecordingAnalysis(job) => {
             // FFTs and fits: roughly linear in the samples read (files are already parsed at validation)
             let samples: usize = job

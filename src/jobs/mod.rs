@@ -6,6 +6,7 @@
 
 pub mod cost;
 pub mod cutting;
+pub mod cutting_scan;
 pub mod forced;
 pub mod impact;
 pub mod map;
@@ -30,6 +31,7 @@ pub enum JobSpec {
     ParametricMap(map::ParametricMapJob),
     Stability(stability::StabilityJob),
     Cutting(cutting::CuttingJob),
+    CuttingScan(cutting_scan::CuttingScanJob),
     RecordingAnalysis(recordings::RecordingAnalysisJob),
     Reconcile(Box<reconcile::ReconcileJob>),
 }
@@ -44,6 +46,7 @@ impl JobSpec {
             JobSpec::ParametricMap(_) => "parametric_map",
             JobSpec::Stability(_) => "stability",
             JobSpec::Cutting(_) => "cutting",
+            JobSpec::CuttingScan(_) => "cutting_scan",
             JobSpec::RecordingAnalysis(_) => "recording_analysis",
             JobSpec::Reconcile(_) => "reconcile",
         }
@@ -59,6 +62,7 @@ pub enum JobOutput {
     ParametricMap(map::ParametricMapOutput),
     Stability(stability::StabilityOutput),
     Cutting(Box<cutting::CuttingOutput>),
+    CuttingScan(Box<cutting_scan::CuttingScanOutput>),
     RecordingAnalysis(recordings::RecordingAnalysisOutput),
     Reconcile(Box<reconcile::ReconcileOutput>),
 }
@@ -92,6 +96,7 @@ pub enum JobError {
 pub enum PartOutput {
     FrfSweep(forced::SweepPart),
     MapCell(map::MapCell),
+    ScanCell(Box<cutting_scan::ScanCell>),
 }
 
 /// How many independent parts a job splits into (1 = not split: call [`run`]). Parts of one job can run on any
@@ -106,6 +111,7 @@ pub fn parts(spec: &JobSpec) -> usize {
         | JobSpec::Reconcile(_) => 1,
         JobSpec::FrfSweep(j) => forced::sweep_parts(j),
         JobSpec::ParametricMap(j) => map::cells(j),
+        JobSpec::CuttingScan(j) => cutting_scan::cells(j),
     }
 }
 
@@ -119,6 +125,9 @@ pub fn run_part(
     match spec {
         JobSpec::FrfSweep(j) => Ok(PartOutput::FrfSweep(forced::run_sweep_part(j, index, progress, cancel)?)),
         JobSpec::ParametricMap(j) => Ok(PartOutput::MapCell(map::run_cell(j, index, progress, cancel)?)),
+        JobSpec::CuttingScan(j) => {
+            Ok(PartOutput::ScanCell(Box::new(cutting_scan::run_cell(j, index, progress, cancel)?)))
+        }
         _ => Err(JobError::Invalid {
             field: "kind".into(),
             reason: format!("{} jobs are not split (part {index} requested)", spec.kind()),
@@ -149,6 +158,16 @@ pub fn merge(spec: &JobSpec, parts: Vec<PartOutput>) -> Result<JobOutput, JobErr
                 .collect::<Result<Vec<_>, _>>()?;
             Ok(JobOutput::ParametricMap(map::merge(j, cs)?))
         }
+        JobSpec::CuttingScan(j) => {
+            let cs = parts
+                .into_iter()
+                .map(|p| match p {
+                    PartOutput::ScanCell(c) => Ok(*c),
+                    _ => Err(JobError::Internal("a scan part of another kind".into())),
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(JobOutput::CuttingScan(Box::new(cutting_scan::merge(j, cs)?)))
+        }
         _ => Err(JobError::Invalid { field: "kind".into(), reason: format!("{} jobs are not split", spec.kind()) }),
     }
 }
@@ -165,6 +184,7 @@ pub fn run(spec: &JobSpec, progress: &dyn Progress, cancel: &dyn Cancel) -> Resu
         JobSpec::ParametricMap(job) => JobOutput::ParametricMap(map::run(job, progress, cancel)?),
         JobSpec::Stability(job) => JobOutput::Stability(stability::run(job, progress, cancel)?),
         JobSpec::Cutting(job) => JobOutput::Cutting(Box::new(cutting::run(job, progress, cancel)?)),
+        JobSpec::CuttingScan(job) => JobOutput::CuttingScan(Box::new(cutting_scan::run(job, progress, cancel)?)),
         JobSpec::RecordingAnalysis(job) => JobOutput::RecordingAnalysis(recordings::run(job, progress, cancel)?),
         JobSpec::Reconcile(job) => JobOutput::Reconcile(Box::new(reconcile::run(job, progress, cancel)?)),
     };

@@ -237,6 +237,52 @@ pub fn tables(doc: &JobResultDoc) -> Vec<Table> {
                 },
             ]
         }
+        JobResultDoc::CuttingScan(c) => vec![
+            Table {
+                name: "cells",
+                title: "Simulated cells",
+                columns: cols(&[
+                    "spindle_speed_rpm",
+                    "depth_of_cut_m",
+                    "verdict",
+                    "verdict_basis",
+                    "growth_rate_per_s",
+                    "chatter_frequency_hz",
+                    "rms_acceleration_m_s2",
+                    "out_of_cut_fraction",
+                    "linear_limit_m",
+                ]),
+                rows: c
+                    .cells
+                    .iter()
+                    .map(|k| {
+                        row![
+                            k.spindle_speed_rpm,
+                            k.depth_of_cut_m,
+                            k.verdict.as_str(),
+                            k.verdict_basis.as_str(),
+                            k.growth_rate_per_s,
+                            k.chatter_frequency_hz,
+                            k.rms_acceleration_m_s2,
+                            k.out_of_cut_fraction,
+                            k.linear_limit_m
+                        ]
+                    })
+                    .collect(),
+            },
+            Table {
+                name: "boundary",
+                title: "Simulated and linear limit per speed",
+                columns: cols(&["spindle_speed_rpm", "stable_depth_m", "chatter_depth_m", "depth_m", "linear_limit_m"]),
+                rows: c
+                    .boundary
+                    .iter()
+                    .map(|b| {
+                        row![b.spindle_speed_rpm, b.stable_depth_m, b.chatter_depth_m, b.depth_m, b.linear_limit_m]
+                    })
+                    .collect(),
+            },
+        ],
         JobResultDoc::RecordingAnalysis(r) => {
             let z = |d: &Option<crate::documents::recordings::DampingDoc>| d.as_ref().map(|d| d.damping_ratio);
             vec![

@@ -55,6 +55,7 @@ pub fn kind_of(doc: &JobResultDoc) -> &'static str {
         JobResultDoc::ParametricMap(_) => "parametric_map",
         JobResultDoc::Stability(_) => "stability",
         JobResultDoc::Cutting(_) => "cutting",
+        JobResultDoc::CuttingScan(_) => "cutting_scan",
         JobResultDoc::RecordingAnalysis(_) => "recording_analysis",
         JobResultDoc::Reconcile(_) => "reconcile",
     }

@@ -6,7 +6,7 @@ use super::chart::{Heatmap, Mark, Marker, RefLine, Region, Series, XyChart, colo
 use super::recordings;
 use super::{Draw, PlotEntry, PlotSpec, RenderError};
 use crate::documents::JobResultDoc;
-use crate::documents::cutting::CuttingResultDoc;
+use crate::documents::cutting::{CuttingResultDoc, CuttingScanResultDoc};
 use crate::documents::forced_result::{ForcedResponseResultDoc, FrfSweepResultDoc};
 use crate::documents::map::{MapParameterDoc, ParametricMapResultDoc};
 use crate::documents::modal::ModalResultDoc;
@@ -29,6 +29,9 @@ pub(super) fn specs(doc: &JobResultDoc) -> Vec<PlotSpec<'_>> {
         JobResultDoc::ParametricMap(m) => map(m),
         JobResultDoc::Stability(s) => stability(s),
         JobResultDoc::Cutting(c) => cutting(c),
+        JobResultDoc::CuttingScan(c) => {
+            vec![spec("stability_map", "Simulated stability over the linear lobes", Box::new(move || scan_map(c)))]
+        }
         JobResultDoc::RecordingAnalysis(r) => recordings::specs(r),
         JobResultDoc::Reconcile(r) => r
             .plots
@@ -684,6 +687,37 @@ fn cut_detail(c: &CuttingResultDoc) -> Result<String, RenderError> {
             Series::line("chip thickness h (< 0: out of the cut)", h, color(1)),
         ],
         lines: vec![RefLine { at: 0.0, vertical: false, label: "h = 0".into(), color: color(7) }],
+        ..XyChart::default()
+    }
+    .svg()
+}
+
+fn scan_map(c: &CuttingScanResultDoc) -> Result<String, RenderError> {
+    let top = c.depth_of_cut_m.iter().copied().fold(0.0, f64::max);
+    let (k, unit) = depth_scale(1.1 * top);
+    let pick = |v: &str| -> Vec<(f64, f64)> {
+        c.cells.iter().filter(|x| x.verdict == v).map(|x| (x.spindle_speed_rpm, x.depth_of_cut_m * k)).collect()
+    };
+    let mut series = vec![
+        Series::line(
+            "linear stability limit (lobes)",
+            c.linear_envelope.iter().map(|p| (p.spindle_speed_rpm, p.depth_m * k)).collect(),
+            color(0),
+        ),
+        Series::points("simulated: stable", pick("stable"), color(2)),
+        Series::points("simulated: chatter", pick("chatter"), color(1)),
+    ];
+    let boundary: Vec<(f64, f64)> =
+        c.boundary.iter().filter_map(|b| b.depth_m.map(|d| (b.spindle_speed_rpm, d * k))).collect();
+    if !boundary.is_empty() {
+        series.push(Series { label: "simulated limit".into(), points: boundary, mark: Mark::Line(3), color: color(4) });
+    }
+    XyChart {
+        title: format!("Simulated stability: {} speeds × {} depths", c.spindle_speed_rpm.len(), c.depth_of_cut_m.len()),
+        x_label: "spindle speed n [rpm]".into(),
+        y_label: format!("depth of cut a_p [{unit}]"),
+        series,
+        y_range: Some((0.0, 1.1 * top * k)),
         ..XyChart::default()
     }
     .svg()

@@ -87,5 +87,27 @@ async fn cuts_either_side_of_the_limit_and_bad_cutting_data() {
     let r = s.post_json("/v1/jobs", &doc).await;
     assert_eq!(r.status(), 422);
     assert!(r.text().await.unwrap().contains("/modes/0/damping_ratio"));
+
+    // the scan: its axes are checked by field, a damper refused (its sweep would run in every cell)
+    let scan = crate::common::example("cutting_scan_ld7_tap_test");
+    for (field, value, pointer) in [
+        ("spindle_speed_rpm", json!({"values": [3000.0, 2000.0]}), "/spindle_speed_rpm"),
+        ("spindle_speed_rpm", json!({"from": 3000.0, "to": 2000.0, "count": 4}), "/spindle_speed_rpm/to"),
+        ("depth_of_cut_m", json!({"from": 1e-6, "to": 1e-5, "count": 0}), "/depth_of_cut_m/count"),
+        ("depth_of_cut_m", json!({"values": [-1e-6]}), "/depth_of_cut_m"),
+        ("depth_of_cut_m", json!({"from": 1e-6}), "/depth_of_cut_m"),
+    ] {
+        let mut doc = scan.clone();
+        doc[field] = value;
+        let r = s.post_json("/v1/jobs", &doc).await;
+        assert_eq!(r.status(), 422, "{pointer}");
+        let body: Value = r.json().await.unwrap();
+        assert!(body.to_string().contains(pointer), "{pointer}: {body}");
+    }
+    let mut doc = scan.clone();
+    doc["cutting"]["feed_m_per_rev"] = json!(-1.0);
+    let r = s.post_json("/v1/jobs", &doc).await;
+    assert_eq!(r.status(), 422);
+    assert!(r.text().await.unwrap().contains("/cutting/feed_m_per_rev"));
     s.stop().await;
 }

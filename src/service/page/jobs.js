@@ -90,6 +90,16 @@ const SUMMARIES = {
       ['Simulated', `${fmt(r.duration_s)} s, ${r.steps_per_revolution} steps per revolution`],
     ]),
   ],
+  cutting_scan: (r) => [
+    kvTable([
+      ['Cells', `${r.spindle_speed_rpm.length} speeds × ${r.depth_of_cut_m.length} depths`],
+      ['Chattering cells', String(r.cells.filter((c) => c.verdict === 'chatter').length)],
+    ]),
+    dataTable(['n [rpm]', 'simulated limit [µm]', 'stable ≤ [µm]', 'chatter ≥ [µm]', 'linear limit [µm]'],
+      r.boundary.map((b) => [fmt(b.spindle_speed_rpm), b.depth_m ? um(b.depth_m) : '—',
+        b.stable_depth_m ? um(b.stable_depth_m) : '—', b.chatter_depth_m ? um(b.chatter_depth_m) : '—',
+        b.linear_limit_m ? um(b.linear_limit_m) : '—'])),
+  ],
   recording_analysis: (r) => r.recordings.flatMap((rec) => {
     const damping = (m) => {
       const k = DAMPING_METHODS.find((name) => m.damping[name] && m.damping[name].valid);
