@@ -364,7 +364,7 @@ pub struct ScanAxisDoc {
 }
 
 impl ScanAxisDoc {
-    fn values(&self, pointer: &str) -> Result<Vec<f64>, DtoError> {
+    pub(super) fn values(&self, pointer: &str) -> Result<Vec<f64>, DtoError> {
         match (&self.values, self.from, self.to, self.count) {
             (Some(v), None, None, None) => Ok(v.clone()),
             (None, Some(from), Some(to), Some(count)) => {

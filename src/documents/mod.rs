@@ -13,6 +13,7 @@ pub mod forced_result;
 pub mod manifest;
 pub mod map;
 pub mod modal;
+pub mod overhang;
 pub mod patch;
 pub mod problem;
 pub mod reconcile;
@@ -94,6 +95,8 @@ pub enum JobDocument {
     Cutting(Box<cutting::CuttingJobDoc>),
     /// Simulated stability over depth × spindle speed (cells are parts), the simulated boundary over the lobes.
     CuttingScan(Box<cutting::CuttingScanJobDoc>),
+    /// The longest stable overhang of a bar family for one cut, by the linear route and by simulation.
+    OverhangLimit(Box<overhang::OverhangLimitJobDoc>),
     /// Hammer tests, free decays and cutting records in: frequencies, damping, stiffness, FRFs out.
     RecordingAnalysis(recordings::RecordingAnalysisJobDoc),
     /// Locate, explain and model the mismatch between simulation and measured recordings.
@@ -131,6 +134,7 @@ impl TryFrom<&JobDocument> for JobSpec {
             JobDocument::Stability(d) => JobSpec::Stability(d.try_into()?),
             JobDocument::Cutting(d) => JobSpec::Cutting(d.as_ref().try_into()?),
             JobDocument::CuttingScan(d) => JobSpec::CuttingScan(d.as_ref().try_into()?),
+            JobDocument::OverhangLimit(d) => JobSpec::OverhangLimit(Box::new(d.as_ref().try_into()?)),
             JobDocument::RecordingAnalysis(d) => JobSpec::RecordingAnalysis(d.to_job(&recordings::NoFiles)?),
             JobDocument::Reconcile(d) => JobSpec::Reconcile(Box::new(d.to_job(&recordings::NoFiles)?)),
         })
@@ -148,6 +152,7 @@ pub enum JobResultDoc {
     Stability(stability::StabilityResultDoc),
     Cutting(Box<cutting::CuttingResultDoc>),
     CuttingScan(Box<cutting::CuttingScanResultDoc>),
+    OverhangLimit(Box<overhang::OverhangLimitResultDoc>),
     RecordingAnalysis(recordings::RecordingAnalysisResultDoc),
     Reconcile(Box<reconcile_result::ReconcileResultDoc>),
 }
@@ -162,6 +167,7 @@ impl From<&JobOutput> for JobResultDoc {
             JobOutput::Stability(s) => JobResultDoc::Stability(s.into()),
             JobOutput::Cutting(c) => JobResultDoc::Cutting(Box::new(c.as_ref().into())),
             JobOutput::CuttingScan(c) => JobResultDoc::CuttingScan(Box::new(c.as_ref().into())),
+            JobOutput::OverhangLimit(o) => JobResultDoc::OverhangLimit(Box::new(o.as_ref().into())),
             JobOutput::RecordingAnalysis(r) => JobResultDoc::RecordingAnalysis(r.into()),
             JobOutput::Reconcile(r) => JobResultDoc::Reconcile(Box::new(r.as_ref().into())),
         }

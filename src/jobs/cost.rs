@@ -71,6 +71,12 @@ pub fn cost(spec: &JobSpec) -> JobCost {
             let per_cell = job.first_cell().map_or(1.0, |c| cutting(&c).work_units);
             JobCost { work_units: cells as f64 * per_cell, parts: cells, driver: "depth_of_cut_m" }
         }
+        JobSpec::OverhangLimit(job) => {
+            let costs: Vec<JobCost> = job.cases().iter().map(|c| cutting(&c.job)).collect();
+            let sweeps = costs.iter().filter(|c| c.driver == "damper").count();
+            let driver = if sweeps > 0 { "damper" } else { "length_to_diameter" };
+            JobCost { work_units: costs.iter().map(|c| c.work_units).sum(), parts: 1, driver }
+        }
         JobSpec::RecordingAnalysis(job) => {
             // FFTs and fits: roughly linear in the samples read (files are already parsed at validation)
             let samples: usize = job

@@ -11,6 +11,7 @@ pub mod forced;
 pub mod impact;
 pub mod map;
 pub mod modal;
+pub mod overhang;
 pub mod peak_search;
 pub mod reconcile;
 pub mod recordings;
@@ -32,6 +33,7 @@ pub enum JobSpec {
     Stability(stability::StabilityJob),
     Cutting(cutting::CuttingJob),
     CuttingScan(cutting_scan::CuttingScanJob),
+    OverhangLimit(Box<overhang::OverhangLimitJob>),
     RecordingAnalysis(recordings::RecordingAnalysisJob),
     Reconcile(Box<reconcile::ReconcileJob>),
 }
@@ -47,6 +49,7 @@ impl JobSpec {
             JobSpec::Stability(_) => "stability",
             JobSpec::Cutting(_) => "cutting",
             JobSpec::CuttingScan(_) => "cutting_scan",
+            JobSpec::OverhangLimit(_) => "overhang_limit",
             JobSpec::RecordingAnalysis(_) => "recording_analysis",
             JobSpec::Reconcile(_) => "reconcile",
         }
@@ -63,6 +66,7 @@ pub enum JobOutput {
     Stability(stability::StabilityOutput),
     Cutting(Box<cutting::CuttingOutput>),
     CuttingScan(Box<cutting_scan::CuttingScanOutput>),
+    OverhangLimit(Box<overhang::OverhangLimitOutput>),
     RecordingAnalysis(recordings::RecordingAnalysisOutput),
     Reconcile(Box<reconcile::ReconcileOutput>),
 }
@@ -107,6 +111,7 @@ pub fn parts(spec: &JobSpec) -> usize {
         | JobSpec::ForcedResponse(_)
         | JobSpec::Stability(_)
         | JobSpec::Cutting(_)
+        | JobSpec::OverhangLimit(_)
         | JobSpec::RecordingAnalysis(_)
         | JobSpec::Reconcile(_) => 1,
         JobSpec::FrfSweep(j) => forced::sweep_parts(j),
@@ -185,6 +190,7 @@ pub fn run(spec: &JobSpec, progress: &dyn Progress, cancel: &dyn Cancel) -> Resu
         JobSpec::Stability(job) => JobOutput::Stability(stability::run(job, progress, cancel)?),
         JobSpec::Cutting(job) => JobOutput::Cutting(Box::new(cutting::run(job, progress, cancel)?)),
         JobSpec::CuttingScan(job) => JobOutput::CuttingScan(Box::new(cutting_scan::run(job, progress, cancel)?)),
+        JobSpec::OverhangLimit(job) => JobOutput::OverhangLimit(Box::new(overhang::run(job, progress, cancel)?)),
         JobSpec::RecordingAnalysis(job) => JobOutput::RecordingAnalysis(recordings::run(job, progress, cancel)?),
         JobSpec::Reconcile(job) => JobOutput::Reconcile(Box::new(reconcile::run(job, progress, cancel)?)),
     };

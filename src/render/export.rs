@@ -283,6 +283,42 @@ pub fn tables(doc: &JobResultDoc) -> Vec<Table> {
                     .collect(),
             },
         ],
+        JobResultDoc::OverhangLimit(o) => vec![Table {
+            name: "overhangs",
+            title: "Margins per overhang: linear and simulated",
+            columns: cols(&[
+                "length_to_diameter",
+                "overhang_m",
+                "balls",
+                "linear_limit_m",
+                "linear_margin",
+                "linear_stable",
+                "simulated_verdict",
+                "growth_rate_per_s",
+                "rms_acceleration_m_s2",
+                "mode1_frequency_hz",
+                "mode1_damping_ratio",
+            ]),
+            rows: o
+                .cases
+                .iter()
+                .map(|c| {
+                    row![
+                        c.length_to_diameter,
+                        c.overhang_m,
+                        c.balls.map_or(Cell::Empty, Cell::from),
+                        c.linear_limit_m,
+                        c.linear_margin,
+                        c.linear_stable,
+                        c.simulated_verdict.as_str(),
+                        c.growth_rate_per_s,
+                        c.rms_acceleration_m_s2,
+                        c.modes.first().map(|m| m.natural_frequency_hz),
+                        c.modes.first().map(|m| m.damping_ratio)
+                    ]
+                })
+                .collect(),
+        }],
         JobResultDoc::RecordingAnalysis(r) => {
             let z = |d: &Option<crate::documents::recordings::DampingDoc>| d.as_ref().map(|d| d.damping_ratio);
             vec![

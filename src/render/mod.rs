@@ -56,6 +56,7 @@ pub fn kind_of(doc: &JobResultDoc) -> &'static str {
         JobResultDoc::Stability(_) => "stability",
         JobResultDoc::Cutting(_) => "cutting",
         JobResultDoc::CuttingScan(_) => "cutting_scan",
+        JobResultDoc::OverhangLimit(_) => "overhang_limit",
         JobResultDoc::RecordingAnalysis(_) => "recording_analysis",
         JobResultDoc::Reconcile(_) => "reconcile",
     }

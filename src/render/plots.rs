@@ -10,6 +10,7 @@ use crate::documents::cutting::{CuttingResultDoc, CuttingScanResultDoc};
 use crate::documents::forced_result::{ForcedResponseResultDoc, FrfSweepResultDoc};
 use crate::documents::map::{MapParameterDoc, ParametricMapResultDoc};
 use crate::documents::modal::ModalResultDoc;
+use crate::documents::overhang::OverhangLimitResultDoc;
 use crate::documents::stability::{SafeDepthResultDoc, StabilityResultDoc};
 use plotters::style::RGBColor;
 
@@ -29,6 +30,9 @@ pub(super) fn specs(doc: &JobResultDoc) -> Vec<PlotSpec<'_>> {
         JobResultDoc::ParametricMap(m) => map(m),
         JobResultDoc::Stability(s) => stability(s),
         JobResultDoc::Cutting(c) => cutting(c),
+        JobResultDoc::OverhangLimit(o) => {
+            vec![spec("margins", "Stability margin per overhang: linear and simulated", Box::new(move || margins(o)))]
+        }
         JobResultDoc::CuttingScan(c) => {
             vec![spec("stability_map", "Simulated stability over the linear lobes", Box::new(move || scan_map(c)))]
         }
@@ -718,6 +722,38 @@ fn scan_map(c: &CuttingScanResultDoc) -> Result<String, RenderError> {
         y_label: format!("depth of cut a_p [{unit}]"),
         series,
         y_range: Some((0.0, 1.1 * top * k)),
+        ..XyChart::default()
+    }
+    .svg()
+}
+
+fn margins(o: &OverhangLimitResultDoc) -> Result<String, RenderError> {
+    let line: Vec<(f64, f64)> =
+        o.cases.iter().filter_map(|c| c.linear_margin.map(|m| (c.length_to_diameter, m))).collect();
+    let pick = |v: &str| -> Vec<(f64, f64)> {
+        o.cases
+            .iter()
+            .filter(|c| c.simulated_verdict == v)
+            .filter_map(|c| c.linear_margin.map(|m| (c.length_to_diameter, m)))
+            .collect()
+    };
+    let text = |m: Option<f64>| m.map_or("none".to_string(), |m| format!("{:.0} mm", m * MM));
+    XyChart {
+        title: format!(
+            "Longest stable overhang: {} (linear), {} (simulated); a_p {}",
+            text(o.longest_stable_linear_m),
+            text(o.longest_stable_simulated_m),
+            depth_text(o.depth_of_cut_m)
+        ),
+        x_label: "overhang L/D [-]".into(),
+        y_label: "linear margin a_lim / a_p [-]".into(),
+        y_log: true,
+        series: vec![
+            Series::line("linear margin", line, color(0)),
+            Series::points("simulated: stable", pick("stable"), color(2)),
+            Series::points("simulated: chatter", pick("chatter"), color(1)),
+        ],
+        lines: vec![RefLine { at: 1.0, vertical: false, label: "limit (margin 1)".into(), color: color(7) }],
         ..XyChart::default()
     }
     .svg()

@@ -17,7 +17,7 @@ use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::routes::{jobs, modal, ops, safe_depth, uploads, views};
+use super::routes::{jobs, modal, ops, overhang, safe_depth, uploads, views};
 use super::state::AppState;
 use crate::documents::problem::{FieldErrorDoc, ProblemDoc};
 
@@ -70,6 +70,7 @@ pub const EXAMPLES: &[(&str, &str)] = &[
     ("stability_ld7_impact_damper", include_str!("../../examples/thesis/stability_ld7_impact_damper.json")),
     ("cutting_ld45_standard", include_str!("../../examples/thesis/cutting_ld45_standard.json")),
     ("cutting_scan_ld7_tap_test", include_str!("../../examples/thesis/cutting_scan_ld7_tap_test.json")),
+    ("overhang_limit_table12_standard", include_str!("../../examples/thesis/overhang_limit_table12_standard.json")),
     ("modal_table2_ld3", include_str!("../../examples/thesis/modal_table2_ld3.json")),
     ("modal_table2_ld4", include_str!("../../examples/thesis/modal_table2_ld4.json")),
     ("modal_table2_ld5", include_str!("../../examples/thesis/modal_table2_ld5.json")),
@@ -142,6 +143,7 @@ pub fn router() -> (axum::Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(views::exports))
         .routes(routes!(modal::modal))
         .routes(routes!(safe_depth::safe_depth))
+        .routes(routes!(overhang::overhang_limit))
         .routes(no_body_limit(routes!(uploads::upload)))
         .routes(routes!(uploads::get_upload))
         .routes(routes!(views::plot))

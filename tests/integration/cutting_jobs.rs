@@ -111,3 +111,71 @@ async fn cuts_either_side_of_the_limit_and_bad_cutting_data() {
     assert!(r.text().await.unwrap().contains("/cutting/feed_m_per_rev"));
     s.stop().await;
 }
+
+/// `POST /v1/overhang-limit` queues an `overhang_limit` job (202 + Location, 200 for the identical request), whose
+/// result names the longest stable overhang by each route; bad cut, insert or family data is a 422 naming the field.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn overhang_limit_for_cam() {
+    let db = TestDb::new(Backend::Sqlite).await;
+    let s = TestServer::start(&db, &[]).await;
+    let mut req = crate::common::example("overhang_limit_table12_standard");
+    req.as_object_mut().unwrap().remove("kind");
+    let r = s.post_json("/v1/overhang-limit", &req).await;
+    assert_eq!(r.status(), 202);
+    let loc = r.headers()["location"].to_str().unwrap().to_owned();
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["job"]["kind"], "overhang_limit");
+    let id = body["job"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(loc, format!("/v1/jobs/{id}"));
+    let again = s.post_json("/v1/overhang-limit", &req).await;
+    assert_eq!(again.status(), 200);
+    let job = s.wait_finished(&id).await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    let result = s.get_json(&format!("/v1/jobs/{id}/result")).await;
+    let cases = result["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 7);
+    // K_f was set so that the standard bar's limit at this speed is the cut's 0.1 mm at L/D 4.5
+    let at45 = cases.iter().find(|c| c["length_to_diameter"] == 4.5).unwrap();
+    assert!((at45["linear_margin"].as_f64().unwrap() - 1.0).abs() < 1e-3, "{at45}");
+    // the longest stable overhang is one of the listed ones, and the shorter of the two answers limits
+    let lin = result["longest_stable_linear_m"].as_f64().unwrap();
+    let sim = result["longest_stable_simulated_m"].as_f64().unwrap();
+    let expect = if lin < sim {
+        "linear"
+    } else if sim < lin {
+        "simulation"
+    } else {
+        "both"
+    };
+    assert_eq!(result["limiting"], expect);
+    assert!(cases.iter().any(|c| (c["overhang_m"].as_f64().unwrap() - lin).abs() < 1e-12));
+    // every case's two verdicts agree away from the margin (the chip's nonlinearity only matters at the limit)
+    for c in cases {
+        let m = c["linear_margin"].as_f64().unwrap();
+        if (m - 1.0).abs() > 0.05 {
+            assert_eq!(c["linear_stable"].as_bool().unwrap(), c["simulated_verdict"] == "stable", "{c}");
+        }
+    }
+
+    for (patch, pointer) in [
+        (json!({"length_to_diameter": {"from": 3.0, "to": 6.0, "count": 0}}), "/length_to_diameter/count"),
+        (json!({"length_to_diameter": {"values": [5.0, 4.0]}}), "/length_to_diameter"),
+        (json!({"ball_rule": {"per_length_to_diameter": 2.0, "offset": -3.0}}), "/ball_rule"),
+        (json!({"insert": {"entering_angle_deg": 200.0}}), "/insert/entering_angle_deg"),
+    ] {
+        let mut doc = req.clone();
+        for (k, v) in patch.as_object().unwrap() {
+            doc[k] = v.clone();
+        }
+        let r = s.post_json("/v1/overhang-limit", &doc).await;
+        assert_eq!(r.status(), 422, "{pointer}");
+        let body: Value = r.json().await.unwrap();
+        assert!(body.to_string().contains(pointer), "{pointer}: {body}");
+    }
+    let mut doc = req.clone();
+    doc["cutting"]["depth_of_cut_m"] = json!(0.0);
+    let r = s.post_json("/v1/overhang-limit", &doc).await;
+    assert_eq!(r.status(), 422);
+    assert!(r.text().await.unwrap().contains("/cutting/depth_of_cut_m"));
+    s.stop().await;
+}

@@ -151,6 +151,7 @@ async fn every_kind_has_plots_and_exports() {
         ("stability", example("stability_ld7_standard")),
         ("cutting", example("cutting_ld45_standard")),
         ("cutting_scan", example("cutting_scan_ld7_tap_test")),
+        ("overhang_limit", example("overhang_limit_table12_standard")),
         ("frf_sweep", sweep_doc()),
         ("forced_response", forced_doc()),
         ("parametric_map", map_doc()),
@@ -180,6 +181,7 @@ async fn every_kind_has_plots_and_exports() {
     assert_eq!(names("stability"), ["chatter_frequency", "lobes"]);
     assert_eq!(names("cutting"), ["acceleration", "detail", "vibration"]);
     assert_eq!(names("cutting_scan"), ["stability_map"]);
+    assert_eq!(names("overhang_limit"), ["margins"]);
     assert_eq!(names("frf_sweep"), ["ensemble_spread", "frf"]);
     assert_eq!(names("forced_response"), ["ball_classes", "ball_trajectories", "time_series", "tip_orbit"]);
     assert_eq!(names("parametric_map"), ["peak_rms", "zeta_eq"]);
@@ -190,7 +192,7 @@ async fn every_kind_has_plots_and_exports() {
 
     // the CLI writes the same files (documents whose files are paths: the examples' directory)
     let scratch = tempfile::tempdir().unwrap();
-    for (kind, doc) in docs.iter().take(7) {
+    for (kind, doc) in docs.iter().take(8) {
         assert_eq!(cli_plots(doc, scratch.path()), by_kind[kind].1, "{kind}: CLI and HTTP plots differ");
     }
     let reconcile_dir = std::path::Path::new(MANIFEST).join("examples/reconcile");

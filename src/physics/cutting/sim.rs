@@ -13,6 +13,11 @@ const FIT_SKIP_FRACTION: f64 = 0.4;
 const PERIODS_PER_WINDOW: f64 = 4.0;
 /// Fewest RMS windows a growth fit needs.
 const MIN_WINDOWS: usize = 6;
+/// The growth fit ends where |y − y_eq| last exceeds this share of the steady deflection (the engagement transient
+/// starts at about the steady deflection; round-off of y is ~1e-16 of it, far below).
+const FLOOR_RELATIVE: f64 = 1e-9;
+/// … or of this share of the feed when the steady deflection is smaller (modes nearly perpendicular to the force).
+const FLOOR_FEED_SHARE: f64 = 1e-6;
 
 /// What decided the verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -209,11 +214,16 @@ pub fn simulate(p: &CuttingProblem, progress: &dyn Progress, cancel: &dyn Cancel
     let rms_acceleration_m_s2 = rms(&a_s[settled_sample..], 0.0);
     let rms_vibration_m = rms(&y_s[settled_sample..], steady);
 
-    // Growth fit: over the last (1 − skip) of the run, ending where the tool first leaves the cut.
-    let end_sample = match first_exit {
+    // Growth fit: over the last (1 − skip) of the run, ending where the tool first leaves the cut, or where a
+    // decaying vibration has fallen to the floor (below it the deviation is the round-off of y_eq, and its RMS no
+    // longer decays).
+    let exit_sample = match first_exit {
         Some(n) => (n / v.sample_every).min(n_s),
         None => n_s,
     };
+    let floor = FLOOR_RELATIVE * steady.abs().max(FLOOR_FEED_SHARE * v.feed_m);
+    let above_floor = y_s[..exit_sample].iter().rposition(|y| (y - steady).abs() >= floor).map_or(0, |i| i + 1);
+    let end_sample = exit_sample.min(above_floor);
     let start_sample = (FIT_SKIP_FRACTION * end_sample as f64) as usize;
     let analysed = if end_sample > start_sample + 8 { start_sample..end_sample } else { settled_sample..n_s };
     let chatter_frequency_hz = dominant_frequency(&y_s[analysed.clone()], steady, sample_dt);

@@ -173,3 +173,24 @@ fn bad_inputs_name_their_field() {
     let e = simulated_limit(&base, 2e-5, 1e-5, 0.01, &NeverCancel).unwrap_err().to_string();
     assert!(e.contains("depth_of_cut_m"), "{e}");
 }
+
+/// A cut far below the limit decays to round-off within the run (40 decay times): the fit must stop where the
+/// vibration reaches the floor, not read the flat round-off as zero growth of random sign (it did: 4.4 µm at
+/// 6000 rpm, a sixth of the limit, came out "chatter").
+#[test]
+fn a_vibration_decayed_to_round_off_is_stable() {
+    for depth in [4.4e-6, 6.0e-6, 9.7e-6, 13.3e-6] {
+        let p = CuttingProblem {
+            modes: vec![Mode::sdof(725.15, 1.2e6, 0.0045)],
+            spindle_speed_rpm: 6000.0,
+            depth_of_cut_m: depth,
+            duration_s: 40.0 / (0.0045 * 2.0 * std::f64::consts::PI * 725.15),
+            ..sdof(6000.0, depth)
+        };
+        assert!(limit(&p).depth_m > 20e-6);
+        let run = simulate(&p, &NoProgress, &NeverCancel).unwrap();
+        let g = run.growth.expect("fitted before the floor");
+        assert_eq!(run.verdict, Verdict::Stable, "{depth} m: growth {g:?}");
+        assert!(g.rate_per_s < -1.0, "{depth} m: {g:?}");
+    }
+}

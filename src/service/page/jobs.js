@@ -100,6 +100,19 @@ const SUMMARIES = {
         b.stable_depth_m ? um(b.stable_depth_m) : '—', b.chatter_depth_m ? um(b.chatter_depth_m) : '—',
         b.linear_limit_m ? um(b.linear_limit_m) : '—'])),
   ],
+  overhang_limit: (r) => [
+    kvTable([
+      ['Longest stable overhang (linear)', r.longest_stable_linear_m ? `${mm(r.longest_stable_linear_m)} mm` : 'none listed'],
+      ['Longest stable overhang (simulated)', r.longest_stable_simulated_m ? `${mm(r.longest_stable_simulated_m)} mm` : 'none listed'],
+      ['Limiting', r.limiting],
+      ['Cut', `a_p ${mm(r.depth_of_cut_m)} mm at ${fmt(r.spindle_speed_rpm)} rpm`],
+    ]),
+    dataTable(['L/D', 'balls', 'f1 [Hz]', 'ζ1 [%]', 'linear limit [µm]', 'margin', 'simulated'],
+      r.cases.map((c) => [fmt(c.length_to_diameter), c.balls ? String(c.balls) : '—', fmt(c.modes[0].natural_frequency_hz),
+        pct(c.modes[0].damping_ratio), c.linear_limit_m ? um(c.linear_limit_m) : '—',
+        typeof c.linear_margin === 'number' ? fmt(c.linear_margin) : '—', c.simulated_verdict])),
+    el('p', { class: 'note', text: r.simulation_note }),
+  ],
   recording_analysis: (r) => r.recordings.flatMap((rec) => {
     const damping = (m) => {
       const k = DAMPING_METHODS.find((name) => m.damping[name] && m.damping[name].valid);

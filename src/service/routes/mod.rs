@@ -4,6 +4,7 @@
 pub mod jobs;
 pub mod modal;
 pub mod ops;
+pub mod overhang;
 pub mod page;
 pub mod safe_depth;
 pub mod uploads;
