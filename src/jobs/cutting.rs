@@ -80,6 +80,7 @@ fn cutting_error(e: CuttingError) -> JobError {
         | CuttingError::NoBracket { field, .. } => {
             JobError::Invalid { field: document_field(field), reason: e.to_string() }
         }
+        CuttingError::NonFinite { .. } => JobError::Invalid { field: "cutting".into(), reason: e.to_string() },
         CuttingError::TooManySteps { .. } => {
             JobError::Invalid { field: "simulation.duration_s".into(), reason: e.to_string() }
         }

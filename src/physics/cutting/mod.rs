@@ -112,6 +112,9 @@ pub enum CuttingError {
     /// A bracket for the simulated limit does not contain a change of verdict.
     #[error("{field}: {reason}")]
     NoBracket { field: &'static str, reason: String },
+    /// The state overflowed (inputs too extreme for f64 arithmetic).
+    #[error("the simulated state became non-finite at t = {time_s} s; the inputs are too extreme")]
+    NonFinite { time_s: f64 },
     /// The caller cancelled the run.
     #[error("cancelled")]
     Cancelled,

@@ -140,6 +140,9 @@ pub fn simulate(p: &CuttingProblem, progress: &dyn Progress, cancel: &dyn Cancel
         let h = rhs(modes, &v, &q, &qd, z0, &mut k1v);
         let y: f64 = modes.iter().zip(&q).map(|(m, q)| m.normal_share * q).sum();
         let yd: f64 = modes.iter().zip(&qd).map(|(m, v)| m.normal_share * v).sum();
+        if !(y.is_finite() && yd.is_finite() && h.is_finite()) {
+            return Err(CuttingError::NonFinite { time_s: n as f64 * dt });
+        }
         let cutting = h > 0.0;
         let slot = n % ring;
         if cutting {
