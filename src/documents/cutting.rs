@@ -7,9 +7,9 @@ use super::DtoError;
 use super::bar::{BarDoc, ClampDoc, ModelDoc};
 use super::forced::{DamperDoc, ExcitationDoc};
 use super::stability::{DamperSweepDoc, InsertDoc, ModesDoc, Source, ToolModeDoc, modes_doc};
-use crate::jobs::cutting::{CutSpec, CuttingJob, CuttingOutput, DEFAULT_STEPS};
+use crate::jobs::cutting::{CutSpec, CuttingJob, CuttingOutput};
 use crate::jobs::cutting_scan::{CuttingScanJob, CuttingScanOutput, MAX_AXIS_VALUES, ScanCell};
-use crate::physics::cutting::{Verdict, VerdictBasis};
+use crate::physics::cutting::{DEFAULT_STEPS_PER_MODE_PERIOD as DEFAULT_STEPS, Verdict, VerdictBasis};
 use crate::physics::stability::{Mode, rpm_from_cutting_speed};
 
 /// Buckets of the whole run's min/max envelope.
@@ -125,8 +125,13 @@ impl CuttingJobDoc {
     }
 }
 
-fn e_field(e: &crate::physics::stability::StabilityError) -> &'static str {
-    if e.to_string().starts_with("bore_diameter_m") { "bore_diameter_m" } else { "cutting_speed_m_min" }
+/// The field a `rpm_from_cutting_speed` error names (its own field, not its message).
+fn e_field(e: &crate::physics::stability::StabilityError) -> &str {
+    use crate::physics::stability::StabilityError as E;
+    match e {
+        E::NotPositive { field, .. } | E::NotFinite { field, .. } => field,
+        _ => "cutting_speed_m_min",
+    }
 }
 
 impl TryFrom<&CuttingJobDoc> for CuttingJob {
@@ -292,17 +297,8 @@ impl From<&CuttingOutput> for CuttingResultDoc {
     fn from(o: &CuttingOutput) -> Self {
         let r = &o.run;
         CuttingResultDoc {
-            verdict: match r.verdict {
-                Verdict::Stable => "stable",
-                Verdict::Chatter => "chatter",
-            }
-            .into(),
-            verdict_basis: match r.verdict_basis {
-                VerdictBasis::GrowthRate => "growth_rate",
-                VerdictBasis::LeftTheCut => "left_the_cut",
-                VerdictBasis::NoGrowthFit => "no_growth_fit",
-            }
-            .into(),
+            verdict: verdict_str(r.verdict).into(),
+            verdict_basis: basis_str(r.verdict_basis).into(),
             shop_floor_chatter: r.shop_floor_chatter,
             rms_acceleration_m_s2: r.rms_acceleration_m_s2,
             rms_acceleration_limit_m_s2: r.rms_acceleration_limit_m_s2,
@@ -459,14 +455,14 @@ impl TryFrom<&CuttingScanJobDoc> for CuttingScanJob {
     }
 }
 
-fn verdict_str(v: Verdict) -> &'static str {
+pub(super) fn verdict_str(v: Verdict) -> &'static str {
     match v {
         Verdict::Stable => "stable",
         Verdict::Chatter => "chatter",
     }
 }
 
-fn basis_str(b: VerdictBasis) -> &'static str {
+pub(super) fn basis_str(b: VerdictBasis) -> &'static str {
     match b {
         VerdictBasis::GrowthRate => "growth_rate",
         VerdictBasis::LeftTheCut => "left_the_cut",

@@ -5,12 +5,11 @@ use utoipa::ToSchema;
 
 use super::DtoError;
 use super::bar::{BarDoc, ClampDoc, ModelDoc};
-use super::cutting::{CutDoc, CuttingJobDoc, CuttingSimulationDoc, ScanAxisDoc};
+use super::cutting::{CutDoc, CuttingJobDoc, CuttingSimulationDoc, ScanAxisDoc, basis_str, verdict_str};
 use super::forced::{DamperDoc, ExcitationDoc};
 use super::stability::{DamperSweepDoc, InsertDoc, ModesDoc, ToolModeDoc, modes_doc};
 use crate::jobs::cutting::CuttingJob;
 use crate::jobs::overhang::{Limiting, OverhangCase, OverhangLimitJob, OverhangLimitOutput, linear_stable};
-use crate::physics::cutting::{Verdict, VerdictBasis};
 
 /// The impact-damper family's ball count per overhang: round(per_length_to_diameter · L/D + offset), at least 1.
 /// Default the thesis's 2·L/D − 3.
@@ -194,17 +193,8 @@ impl From<&OverhangLimitOutput> for OverhangLimitResultDoc {
                     linear_limit_m: out.linear.map(|l| l.limit.depth_m),
                     linear_margin: out.linear.map(|l| l.limit.depth_m / out.cut.depth_of_cut_m),
                     linear_stable: linear_stable(out),
-                    simulated_verdict: match out.run.verdict {
-                        Verdict::Stable => "stable",
-                        Verdict::Chatter => "chatter",
-                    }
-                    .into(),
-                    simulated_verdict_basis: match out.run.verdict_basis {
-                        VerdictBasis::GrowthRate => "growth_rate",
-                        VerdictBasis::LeftTheCut => "left_the_cut",
-                        VerdictBasis::NoGrowthFit => "no_growth_fit",
-                    }
-                    .into(),
+                    simulated_verdict: verdict_str(out.run.verdict).into(),
+                    simulated_verdict_basis: basis_str(out.run.verdict_basis).into(),
                     growth_rate_per_s: out.run.growth.map(|g| g.rate_per_s),
                     chatter_frequency_hz: out.run.chatter_frequency_hz,
                     rms_acceleration_m_s2: out.run.rms_acceleration_m_s2,

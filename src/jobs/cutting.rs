@@ -6,9 +6,7 @@ use nalgebra::Complex;
 
 use super::JobError;
 use super::stability::{ModeSource, StabilityJob, ZetaEq, job_error, modes};
-use crate::physics::cutting::{
-    CuttingError, CuttingProblem, CuttingRun, DEFAULT_STEPS_PER_MODE_PERIOD, characteristic_root, simulate,
-};
+use crate::physics::cutting::{CuttingError, CuttingProblem, CuttingRun, characteristic_root_from, simulate};
 use crate::physics::progress::SubProgress;
 use crate::physics::stability::{EnvelopePoint, Mode, SpeedRange, StabilityProblem, limit_depth_at};
 use crate::physics::{Cancel, Progress};
@@ -165,9 +163,6 @@ fn rename_speed(e: JobError, field: &str) -> JobError {
     }
 }
 
-/// Default steps per period of the fastest mode.
-pub const DEFAULT_STEPS: u32 = DEFAULT_STEPS_PER_MODE_PERIOD;
-
 /// Runs the cut: the modes (with the damper's sweep first when one is needed), the simulation, and the linear
 /// prediction beside it.
 pub fn run(job: &CuttingJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Result<CuttingOutput, JobError> {
@@ -187,7 +182,9 @@ pub fn run(job: &CuttingJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Re
         lobe_depth_ceiling_m: None,
     };
     let linear = match limit_depth_at(&stab, job.cut.spindle_speed_rpm) {
-        Ok(limit) => Some(LinearPrediction { limit, root: characteristic_root(&problem).map_err(cutting_error)? }),
+        Ok(limit) => {
+            Some(LinearPrediction { limit, root: characteristic_root_from(&problem, &limit).map_err(cutting_error)? })
+        }
         Err(crate::physics::stability::StabilityError::NoLimitAtSpeed { .. }) => None,
         Err(e) => return Err(job_error(e)),
     };

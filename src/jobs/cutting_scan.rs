@@ -241,26 +241,14 @@ pub fn merge(job: &CuttingScanJob, cells_in: Vec<ScanCell>) -> Result<CuttingSca
 
 /// The whole scan in this process (cells in parallel, merged in index order).
 pub fn run(job: &CuttingScanJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Result<CuttingScanOutput, JobError> {
-    use rayon::prelude::*;
-    let n = cells(job);
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let out: Vec<Result<ScanCell, JobError>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let r = run_cell(job, i, &NoProgress, cancel);
-            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress.report(d as f64 / n as f64);
-            r
-        })
-        .collect();
-    merge(job, out.into_iter().collect::<Result<_, _>>()?)
+    merge(job, super::run_cells(cells(job), progress, |i| run_cell(job, i, &NoProgress, cancel))?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::jobs::cutting::DEFAULT_STEPS;
     use crate::physics::NeverCancel;
+    use crate::physics::cutting::DEFAULT_STEPS_PER_MODE_PERIOD as DEFAULT_STEPS;
 
     fn scan(speeds: Vec<f64>, depths: Vec<f64>) -> CuttingScanJob {
         CuttingScanJob::new(

@@ -405,17 +405,5 @@ pub fn run(
     progress: &dyn Progress,
     cancel: &dyn Cancel,
 ) -> Result<ParametricMapOutput, JobError> {
-    use rayon::prelude::*;
-    let n = cells(job);
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let out: Vec<Result<MapCell, JobError>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let r = run_cell(job, i, &NoProgress, cancel);
-            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress.report(d as f64 / n as f64);
-            r
-        })
-        .collect();
-    merge(job, out.into_iter().collect::<Result<_, _>>()?)
+    merge(job, super::run_cells(cells(job), progress, |i| run_cell(job, i, &NoProgress, cancel))?)
 }

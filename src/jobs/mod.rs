@@ -177,6 +177,27 @@ pub fn merge(spec: &JobSpec, parts: Vec<PartOutput>) -> Result<JobOutput, JobErr
     }
 }
 
+/// Runs `n` independent cells of a split job on the rayon pool, reporting the share done, and returns them in index
+/// order (the whole-job path of maps and scans; the service runs the same cells as parts).
+pub(crate) fn run_cells<T: Send>(
+    n: usize,
+    progress: &dyn Progress,
+    cell: impl Fn(usize) -> Result<T, JobError> + Sync,
+) -> Result<Vec<T>, JobError> {
+    use rayon::prelude::*;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let out: Vec<Result<T, JobError>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let r = cell(i);
+            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress.report(d as f64 / n as f64);
+            r
+        })
+        .collect();
+    out.into_iter().collect()
+}
+
 /// Run a job to completion (or cancellation) on the calling thread.
 pub fn run(spec: &JobSpec, progress: &dyn Progress, cancel: &dyn Cancel) -> Result<JobOutput, JobError> {
     if cancel.is_cancelled() {

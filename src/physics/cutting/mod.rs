@@ -47,7 +47,7 @@ mod sim;
 mod tests;
 
 pub use boundary::{SimulatedLimit, simulated_limit};
-pub use root::characteristic_root;
+pub use root::{characteristic_root, characteristic_root_from};
 pub use sim::{CuttingRun, GrowthFit, Verdict, VerdictBasis, simulate};
 
 use std::f64::consts::PI;

@@ -2,7 +2,7 @@
 
 use nalgebra::Complex;
 
-use crate::physics::stability::limit_depth_at;
+use crate::physics::stability::{EnvelopePoint, limit_depth_at};
 
 use super::{CuttingError, CuttingProblem, Validated, stability_problem, validate};
 
@@ -44,8 +44,13 @@ fn newton(v: &Validated, depth_m: f64, mut s: C) -> Option<C> {
 /// regenerative mode (> 0: chatter), Im s its circular frequency. `None` when the continuation loses the root
 /// (far from the limit other roots may take over).
 pub fn characteristic_root(p: &CuttingProblem) -> Result<Option<C>, CuttingError> {
-    let v = validate(p)?;
     let limit = limit_depth_at(&stability_problem(p), p.spindle_speed_rpm)?;
+    characteristic_root_from(p, &limit)
+}
+
+/// [`characteristic_root`] from an already computed limit at the problem's speed.
+pub fn characteristic_root_from(p: &CuttingProblem, limit: &EnvelopePoint) -> Result<Option<C>, CuttingError> {
+    let v = validate(p)?;
     let omega_c = 2.0 * std::f64::consts::PI * limit.chatter_frequency_hz;
     let mut s = C::new(0.0, omega_c);
     const STEPS: usize = 32;

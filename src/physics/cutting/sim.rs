@@ -90,15 +90,16 @@ pub struct CuttingRun {
     pub rms_acceleration_limit_m_s2: f64,
 }
 
-/// State derivative; `z_delayed` is the surface one revolution earlier at the stage time. Returns the chip thickness.
-fn rhs(modes: &[SimMode], v: &Validated, q: &[f64], qd: &[f64], z_delayed: f64, acc: &mut [f64]) -> f64 {
+/// State derivative; `z_delayed` is the surface one revolution earlier at the stage time. Returns the chip thickness
+/// and the displacement y along n.
+fn rhs(modes: &[SimMode], v: &Validated, q: &[f64], qd: &[f64], z_delayed: f64, acc: &mut [f64]) -> (f64, f64) {
     let y: f64 = modes.iter().zip(q).map(|(m, q)| m.normal_share * q).sum();
     let h = v.feed_m + z_delayed - y;
     let force = if h > 0.0 { v.k_f * v.depth_m * h } else { 0.0 };
     for (j, m) in modes.iter().enumerate() {
         acc[j] = m.force_share * force / m.mass_kg - m.two_zeta_omega * qd[j] - m.omega_sq * q[j];
     }
-    h
+    (h, y)
 }
 
 /// Simulates one cut. Progress is reported about a hundred times; `cancel` is polled as often.
@@ -137,8 +138,7 @@ pub fn simulate(p: &CuttingProblem, progress: &dyn Progress, cancel: &dyn Cancel
         let z0 = delayed(&z_val, back);
         let s0 = delayed(&z_slope, back);
         // Stage 1 (also the step's diagnostics).
-        let h = rhs(modes, &v, &q, &qd, z0, &mut k1v);
-        let y: f64 = modes.iter().zip(&q).map(|(m, q)| m.normal_share * q).sum();
+        let (h, y) = rhs(modes, &v, &q, &qd, z0, &mut k1v);
         let yd: f64 = modes.iter().zip(&qd).map(|(m, v)| m.normal_share * v).sum();
         if !(y.is_finite() && yd.is_finite() && h.is_finite()) {
             return Err(CuttingError::NonFinite { time_s: n as f64 * dt });
