@@ -7,7 +7,7 @@ use super::DtoError;
 use super::bar::{BarDoc, ClampDoc, ModelDoc};
 use super::forced::{DamperDoc, ExcitationDoc};
 use super::stability::{DamperSweepDoc, InsertDoc, ModesDoc, Source, ToolModeDoc, modes_doc};
-use crate::jobs::cutting::{CutSpec, CuttingJob, CuttingOutput};
+use crate::jobs::cutting::{CutSpec, CuttingJob, CuttingOutput, DamperModel};
 use crate::jobs::cutting_scan::{CuttingScanJob, CuttingScanOutput, MAX_AXIS_VALUES, ScanCell};
 use crate::physics::cutting::{DEFAULT_STEPS_PER_MODE_PERIOD as DEFAULT_STEPS, Verdict, VerdictBasis};
 use crate::physics::stability::{Mode, rpm_from_cutting_speed};
@@ -50,7 +50,53 @@ pub struct CuttingSimulationDoc {
     /// by that criterion; default 100 (the thesis's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rms_acceleration_limit_m_s2: Option<f64>,
+    /// With a `damper`: `balls` (default) simulates the balls in the bar — the impact solver's contact, friction
+    /// and gravity, the bar at its own `modal_damping`, the balls starting from the damper sweep's seeded member 0;
+    /// `zeta_eq` gives mode 1 the damper's ζ_eq instead (as the linear route does). Without a damper: ignored.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damper_model: Option<DamperModelDoc>,
+    /// Relative tolerance of the error-controlled integrator with balls; default 1e-7 (as the forced-response
+    /// jobs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative_tolerance: Option<f64>,
 }
+
+/// How an impact damper enters a simulated cut.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DamperModelDoc {
+    Balls,
+    ZetaEq,
+}
+
+impl CuttingSimulationDoc {
+    /// The cut's settings with these simulation settings.
+    pub(super) fn cut_spec(
+        &self,
+        specific_cutting_force_n_m2: f64,
+        depth_of_cut_m: f64,
+        feed_m_per_rev: f64,
+        spindle_speed_rpm: f64,
+    ) -> CutSpec {
+        CutSpec {
+            specific_cutting_force_n_m2,
+            depth_of_cut_m,
+            feed_m_per_rev,
+            spindle_speed_rpm,
+            duration_s: self.duration_s,
+            steps_per_mode_period: self.steps_per_mode_period.unwrap_or(DEFAULT_STEPS),
+            rms_acceleration_limit_m_s2: self.rms_acceleration_limit_m_s2.unwrap_or(100.0),
+            damper_model: match self.damper_model {
+                Some(DamperModelDoc::ZetaEq) => DamperModel::ZetaEq,
+                Some(DamperModelDoc::Balls) | None => DamperModel::Balls,
+            },
+            relative_tolerance: self.relative_tolerance.unwrap_or(DEFAULT_RELATIVE_TOLERANCE),
+        }
+    }
+}
+
+/// The integrator's default tolerance with balls (the forced-response jobs').
+const DEFAULT_RELATIVE_TOLERANCE: f64 = 1e-7;
 
 /// `{"kind": "cutting", ...}`: one boring cut simulated in time, with the regenerative chip and the tool leaving
 /// the cut; verdict, growth rate, chatter frequency, RMS acceleration, and the linear route's answer beside them.
@@ -71,7 +117,8 @@ pub struct CuttingJobDoc {
     /// Bar modes' damping (one value or one per mode).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modal_damping: Option<Vec<f64>>,
-    /// Impact damper: mode 1 takes the ζ_eq of its FRF sweep (the balls themselves are not simulated in the cut).
+    /// Impact damper: simulated as balls in the bar (`simulation.damper_model`, default `balls`); the linear route
+    /// beside it gives mode 1 the ζ_eq of its FRF sweep.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damper: Option<DamperDoc>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -138,15 +185,12 @@ impl TryFrom<&CuttingJobDoc> for CuttingJob {
     type Error = DtoError;
     fn try_from(d: &CuttingJobDoc) -> Result<Self, DtoError> {
         let sim = d.simulation.clone().unwrap_or_default();
-        let cut = CutSpec {
-            specific_cutting_force_n_m2: d.cutting.specific_cutting_force_n_m2,
-            depth_of_cut_m: d.cutting.depth_of_cut_m,
-            feed_m_per_rev: d.cutting.feed_m_per_rev,
-            spindle_speed_rpm: d.spindle_speed_rpm()?,
-            duration_s: sim.duration_s,
-            steps_per_mode_period: sim.steps_per_mode_period.unwrap_or(DEFAULT_STEPS),
-            rms_acceleration_limit_m_s2: sim.rms_acceleration_limit_m_s2.unwrap_or(100.0),
-        };
+        let cut = sim.cut_spec(
+            d.cutting.specific_cutting_force_n_m2,
+            d.cutting.depth_of_cut_m,
+            d.cutting.feed_m_per_rev,
+            d.spindle_speed_rpm()?,
+        );
         CuttingJob::new(d.source().mode_source(None)?, d.force_angle_deg, cut).map_err(DtoError::from_job)
     }
 }
@@ -211,9 +255,16 @@ pub struct CuttingSeriesDoc {
 pub struct CuttingResultDoc {
     /// `stable` or `chatter`, by the regenerative criterion (`verdict_basis` says which test decided).
     pub verdict: String,
-    /// `growth_rate` (sign of the fitted growth, tool in the cut), `left_the_cut` (the tool still left the cut in
-    /// the settled window) or `no_growth_fit` (too short a run to fit; called stable).
+    /// `growth_rate` (sign of the fitted growth, tool in the cut; with balls only beyond two standard errors),
+    /// `left_the_cut` (the tool still left the cut in the settled window), `no_growth_fit` (too short a run to fit;
+    /// called stable), with balls `limit_cycle` (no significant trend, the vibration held above the quiet level:
+    /// chatter) or `quiet` (no significant trend, settled vibration below 1e-4 of the steady deflection: stable).
     pub verdict_basis: String,
+    /// `none` (no damper), `balls` (the balls simulated in the cut) or `zeta_eq` (mode 1 at the damper's ζ_eq).
+    pub damper_model: String,
+    /// With `balls`: what the balls and the integrator did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub balls: Option<BallCutStatsDoc>,
     /// The shop-floor criterion: RMS acceleration over the settled window above `rms_acceleration_limit_m_s2`.
     pub shop_floor_chatter: bool,
     pub rms_acceleration_m_s2: f64,
@@ -249,6 +300,19 @@ pub struct CuttingResultDoc {
     pub envelope: CuttingEnvelopeDoc,
     /// The last samples of the run.
     pub detail: CuttingSeriesDoc,
+}
+
+/// The balls in a simulated cut.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct BallCutStatsDoc {
+    /// Contacts opened over the run and in the settled window (the run's second half).
+    pub impacts: u64,
+    pub impacts_settled: u64,
+    /// Mean over balls of the share of the settled window spent touching the wall.
+    pub contact_fraction_settled: f64,
+    pub steps: u64,
+    pub rejected_steps: u64,
+    pub min_step_s: f64,
 }
 
 /// Min and max of `x` per bucket of `size` samples.
@@ -299,6 +363,20 @@ impl From<&CuttingOutput> for CuttingResultDoc {
         CuttingResultDoc {
             verdict: verdict_str(r.verdict).into(),
             verdict_basis: basis_str(r.verdict_basis).into(),
+            damper_model: match (&o.balls, o.zeta_eq) {
+                (Some(_), _) => "balls",
+                (None, Some(_)) => "zeta_eq",
+                (None, None) => "none",
+            }
+            .into(),
+            balls: o.balls.map(|b| BallCutStatsDoc {
+                impacts: b.impacts,
+                impacts_settled: b.impacts_settled,
+                contact_fraction_settled: b.contact_fraction_settled,
+                steps: b.steps,
+                rejected_steps: b.rejected_steps,
+                min_step_s: b.min_step_s,
+            }),
             shop_floor_chatter: r.shop_floor_chatter,
             rms_acceleration_m_s2: r.rms_acceleration_m_s2,
             rms_acceleration_limit_m_s2: r.rms_acceleration_limit_m_s2,
@@ -441,15 +519,12 @@ impl TryFrom<&CuttingScanJobDoc> for CuttingScanJob {
         let sim = d.simulation.clone().unwrap_or_default();
         let speeds = d.spindle_speed_rpm.values("/spindle_speed_rpm")?;
         let depths = d.depth_of_cut_m.values("/depth_of_cut_m")?;
-        let cut = CutSpec {
-            specific_cutting_force_n_m2: d.cutting.specific_cutting_force_n_m2,
-            depth_of_cut_m: depths.first().copied().unwrap_or(0.0),
-            feed_m_per_rev: d.cutting.feed_m_per_rev,
-            spindle_speed_rpm: speeds.first().copied().unwrap_or(0.0),
-            duration_s: sim.duration_s,
-            steps_per_mode_period: sim.steps_per_mode_period.unwrap_or(DEFAULT_STEPS),
-            rms_acceleration_limit_m_s2: sim.rms_acceleration_limit_m_s2.unwrap_or(100.0),
-        };
+        let cut = sim.cut_spec(
+            d.cutting.specific_cutting_force_n_m2,
+            depths.first().copied().unwrap_or(0.0),
+            d.cutting.feed_m_per_rev,
+            speeds.first().copied().unwrap_or(0.0),
+        );
         CuttingScanJob::new(source.mode_source(None)?, d.force_angle_deg, cut, speeds, depths)
             .map_err(DtoError::from_job)
     }
@@ -467,6 +542,8 @@ pub(super) fn basis_str(b: VerdictBasis) -> &'static str {
         VerdictBasis::GrowthRate => "growth_rate",
         VerdictBasis::LeftTheCut => "left_the_cut",
         VerdictBasis::NoGrowthFit => "no_growth_fit",
+        VerdictBasis::LimitCycle => "limit_cycle",
+        VerdictBasis::Quiet => "quiet",
     }
 }
 
@@ -522,6 +599,8 @@ impl TryFrom<&ScanCellDoc> for ScanCell {
             "growth_rate" => VerdictBasis::GrowthRate,
             "left_the_cut" => VerdictBasis::LeftTheCut,
             "no_growth_fit" => VerdictBasis::NoGrowthFit,
+            "limit_cycle" => VerdictBasis::LimitCycle,
+            "quiet" => VerdictBasis::Quiet,
             other => return Err(DtoError::new("/verdict_basis", format!("unknown basis {other:?}"))),
         };
         Ok(ScanCell {

@@ -134,6 +134,13 @@ pub struct OverhangCaseDoc {
     /// The simulated cut: `stable` or `chatter`, and what decided.
     pub simulated_verdict: String,
     pub simulated_verdict_basis: String,
+    /// RMS of the simulated vibration about the steady deflection over the settled window [m].
+    pub simulated_rms_vibration_m: f64,
+    /// With the balls in the cut: their impacts in the settled window, and the share of it they spent touching.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simulated_impacts_settled: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simulated_contact_fraction: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub growth_rate_per_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -178,9 +185,19 @@ impl From<&OverhangLimitOutput> for OverhangLimitResultDoc {
                 Limiting::Both => "both",
             }
             .into(),
-            simulation_note: "the bar's modes in a time-domain cut (regenerative chip, tool leaving the cut); an \
-                              impact-damper bar enters with mode 1's ζ_eq, its balls are not simulated in the cut"
-                .into(),
+            simulation_note: match first.map(|c| c.balls.is_some()) {
+                Some(true) => {
+                    "the bar's modes in a time-domain cut (regenerative chip, tool leaving the cut) with the \
+                               damper's balls in the bar (contact, friction, gravity; the bar at its own modal \
+                               damping)"
+                }
+                _ if first.is_some_and(|c| c.zeta_eq.is_some()) => {
+                    "the bar's modes in a time-domain cut (regenerative chip, tool leaving the cut); the impact \
+                     damper enters with mode 1's ζ_eq (damper_model zeta_eq), its balls are not simulated"
+                }
+                _ => "the bar's modes in a time-domain cut (regenerative chip, tool leaving the cut)",
+            }
+            .into(),
             depth_of_cut_m: first.map_or(0.0, |c| c.cut.depth_of_cut_m),
             spindle_speed_rpm: first.map_or(0.0, |c| c.cut.spindle_speed_rpm),
             cases: o
@@ -195,6 +212,9 @@ impl From<&OverhangLimitOutput> for OverhangLimitResultDoc {
                     linear_stable: linear_stable(out),
                     simulated_verdict: verdict_str(out.run.verdict).into(),
                     simulated_verdict_basis: basis_str(out.run.verdict_basis).into(),
+                    simulated_rms_vibration_m: out.run.rms_vibration_m,
+                    simulated_impacts_settled: out.balls.map(|b| b.impacts_settled),
+                    simulated_contact_fraction: out.balls.map(|b| b.contact_fraction_settled),
                     growth_rate_per_s: out.run.growth.map(|g| g.rate_per_s),
                     chatter_frequency_hz: out.run.chatter_frequency_hz,
                     rms_acceleration_m_s2: out.run.rms_acceleration_m_s2,

@@ -1,12 +1,18 @@
 //! The `cutting` job: one regenerative boring cut simulated in time (`physics::cutting`), with the tool-point modes
-//! of a `stability` job (explicit, or the bar model with the damper's ζ_eq in mode 1), and the linear route's
-//! answer for the same cut beside it (the stability limit at this speed and the characteristic root).
+//! of a `stability` job (explicit, or the bar model), and the linear route's answer for the same cut beside it (the
+//! stability limit at this speed and the characteristic root). With an impact damper the cut is simulated with the
+//! balls in the bar (the impact solver's model, [`DamperModel::Balls`], the default) or with mode 1 at the damper's
+//! ζ_eq ([`DamperModel::ZetaEq`]); the linear route always uses ζ_eq.
 
 use nalgebra::Complex;
 
 use super::JobError;
+use super::impact::{build, initial_state};
 use super::stability::{ModeSource, StabilityJob, ZetaEq, job_error, modes};
-use crate::physics::cutting::{CuttingError, CuttingProblem, CuttingRun, characteristic_root_from, simulate};
+use crate::physics::cutting::{
+    BallCut, BallCutStats, CuttingError, CuttingProblem, CuttingRun, characteristic_root_from, simulate,
+    simulate_with_balls,
+};
 use crate::physics::progress::SubProgress;
 use crate::physics::stability::{EnvelopePoint, Mode, SpeedRange, StabilityProblem, limit_depth_at};
 use crate::physics::{Cancel, Progress};
@@ -24,10 +30,24 @@ pub struct CutSpec {
     pub depth_of_cut_m: f64,
     pub feed_m_per_rev: f64,
     pub spindle_speed_rpm: f64,
-    /// `None`: 40 decay times 1/(ζω) of the least-damped mode, at least 20 revolutions.
+    /// `None`: 40 decay times 1/(ζω) of the least-damped mode (with the balls in the cut: of the bar's own modal
+    /// damping, not ζ_eq), at least 20 revolutions.
     pub duration_s: Option<f64>,
     pub steps_per_mode_period: u32,
     pub rms_acceleration_limit_m_s2: f64,
+    /// How an impact damper enters the simulated cut (ignored without one).
+    pub damper_model: DamperModel,
+    /// Relative tolerance of the integrator with balls.
+    pub relative_tolerance: f64,
+}
+
+/// How an impact damper enters the simulated cut.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DamperModel {
+    /// The balls in the bar: contact, friction and gravity of the impact solver, the bar at its own modal damping.
+    Balls,
+    /// Mode 1 at the damper's ζ_eq (the linear route's modes).
+    ZetaEq,
 }
 
 #[derive(Debug, Clone)]
@@ -56,6 +76,8 @@ pub struct CuttingOutput {
     pub modes: Vec<Mode>,
     pub zeta_eq: Option<ZetaEq>,
     pub run: CuttingRun,
+    /// With the balls in the cut: what they and the integrator did.
+    pub balls: Option<BallCutStats>,
     /// `None` when no lobe reaches this speed inside the chatter band.
     pub linear: Option<LinearPrediction>,
 }
@@ -73,12 +95,16 @@ fn cutting_error(e: CuttingError) -> JobError {
     match e {
         CuttingError::Stability(s) => job_error(s),
         CuttingError::Cancelled => JobError::Cancelled,
+        CuttingError::OutOfRange { field: "relative_tolerance", .. } => {
+            JobError::Invalid { field: "simulation.relative_tolerance".into(), reason: e.to_string() }
+        }
         CuttingError::NotPositive { field, .. }
         | CuttingError::OutOfRange { field, .. }
         | CuttingError::NoBracket { field, .. } => {
             JobError::Invalid { field: document_field(field), reason: e.to_string() }
         }
         CuttingError::NonFinite { .. } => JobError::Invalid { field: "cutting".into(), reason: e.to_string() },
+        CuttingError::Damper { field, reason } => JobError::Invalid { field, reason },
         CuttingError::TooManySteps { .. } => {
             JobError::Invalid { field: "simulation.duration_s".into(), reason: e.to_string() }
         }
@@ -104,6 +130,13 @@ impl CuttingJob {
             return Err(JobError::Invalid {
                 field: "simulation.duration_s".into(),
                 reason: format!("must be a finite number > 0 s, got {d}"),
+            });
+        }
+        let rtol = cut.relative_tolerance;
+        if !(rtol.is_finite() && rtol > 1e-13 && rtol < 1e-2) {
+            return Err(JobError::Invalid {
+                field: "simulation.relative_tolerance".into(),
+                reason: format!("must lie in (1e-13, 1e-2), got {rtol}"),
             });
         }
         let job = CuttingJob { modes: stability, force_angle_deg, cut };
@@ -167,12 +200,43 @@ fn rename_speed(e: JobError, field: &str) -> JobError {
 /// prediction beside it.
 pub fn run(job: &CuttingJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Result<CuttingOutput, JobError> {
     let has_sweep = matches!(job.source(), ModeSource::Bar { damper_sweep: Some(_), mode1_damping_override: None, .. });
-    let sweep_share = if has_sweep { 0.8 } else { 0.0 };
+    let sweep_share = match (has_sweep, job.cut.damper_model) {
+        (false, _) => 0.0,
+        (true, DamperModel::Balls) => 0.5,
+        (true, DamperModel::ZetaEq) => 0.8,
+    };
     let (ms, zeta_eq) = modes(&job.modes, &SubProgress { parent: progress, start: 0.0, width: sweep_share }, cancel)?;
     let problem = job.problem(ms.clone());
-    let run =
-        simulate(&problem, &SubProgress { parent: progress, start: sweep_share, width: 1.0 - sweep_share }, cancel)
-            .map_err(cutting_error)?;
+    let sim_progress = SubProgress { parent: progress, start: sweep_share, width: 1.0 - sweep_share };
+    let (run, balls, duration_s) = match (job.cut.damper_model, job.source()) {
+        (DamperModel::Balls, ModeSource::Bar { damper_sweep: Some(sweep), entering_angle_deg, .. }) => {
+            let setup = sweep.setup();
+            let built = build(&setup.bar, setup.modes, &setup.modal_damping, setup.damper.as_ref())?;
+            let initial_balls = initial_state(&built.system, setup.seed, 0).balls;
+            // by default 40 decay times of the bar's own damping: the balls may damp it much less than ζ_eq says
+            let duration_s = job.cut.duration_s.unwrap_or_else(|| {
+                let slowest =
+                    built.system.modes.iter().map(|m| m.omega_rad_s * m.damping_ratio).fold(f64::INFINITY, f64::min);
+                (DEFAULT_DECAY_TIMES / slowest).max(DEFAULT_MIN_REVOLUTIONS * 60.0 / job.cut.spindle_speed_rpm)
+            });
+            let cut = BallCut {
+                system: built.system,
+                initial_balls,
+                direction_deg: 90.0 - entering_angle_deg,
+                force_angle_deg: job.force_angle_deg,
+                specific_cutting_force_n_m2: job.cut.specific_cutting_force_n_m2,
+                depth_of_cut_m: job.cut.depth_of_cut_m,
+                feed_m_per_rev: job.cut.feed_m_per_rev,
+                spindle_speed_rpm: job.cut.spindle_speed_rpm,
+                duration_s,
+                relative_tolerance: job.cut.relative_tolerance,
+                rms_acceleration_limit_m_s2: job.cut.rms_acceleration_limit_m_s2,
+            };
+            let out = simulate_with_balls(&cut, &sim_progress, cancel).map_err(cutting_error)?;
+            (out.run, Some(out.stats), duration_s)
+        }
+        _ => (simulate(&problem, &sim_progress, cancel).map_err(cutting_error)?, None, problem.duration_s),
+    };
     let stab = StabilityProblem {
         modes: ms.clone(),
         force_angle_deg: job.force_angle_deg,
@@ -190,11 +254,12 @@ pub fn run(job: &CuttingJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Re
     };
     Ok(CuttingOutput {
         cut: job.cut.clone(),
-        duration_s: problem.duration_s,
+        duration_s,
         force_angle_deg: job.force_angle_deg,
         modes: ms,
         zeta_eq,
         run,
+        balls,
         linear,
     })
 }

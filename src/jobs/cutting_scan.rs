@@ -262,6 +262,8 @@ mod tests {
                 duration_s: Some(0.4),
                 steps_per_mode_period: DEFAULT_STEPS,
                 rms_acceleration_limit_m_s2: 100.0,
+                damper_model: crate::jobs::cutting::DamperModel::Balls,
+                relative_tolerance: 1e-7,
             },
             speeds,
             depths,

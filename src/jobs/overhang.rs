@@ -3,8 +3,10 @@
 //! longest stable overhang by each, and which one limits.
 //!
 //! What "simulation" means here: the time-domain cut of `physics::cutting` with the bar's modes. An impact-damper
-//! bar enters it with mode 1's ζ_eq from its sweep — the balls themselves are not in the cut yet — so for that
-//! family the simulated answer repeats the linear one up to the nonlinearity of the chip breaking off.
+//! bar is simulated with its balls in the bar by default (`simulation.damper_model` `balls`: contact, friction and
+//! gravity of the impact solver, the bar at its own modal damping), so that route is independent of the ζ_eq the
+//! linear route rests on; with `zeta_eq` it enters with mode 1's ζ_eq and repeats the linear answer up to the
+//! nonlinearity of the chip breaking off.
 
 use super::JobError;
 use super::cutting::{CuttingJob, CuttingOutput, run as run_cut};

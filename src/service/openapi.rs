@@ -69,6 +69,7 @@ pub const EXAMPLES: &[(&str, &str)] = &[
     ("stability_ld7_standard", include_str!("../../examples/thesis/stability_ld7_standard.json")),
     ("stability_ld7_impact_damper", include_str!("../../examples/thesis/stability_ld7_impact_damper.json")),
     ("cutting_ld45_standard", include_str!("../../examples/thesis/cutting_ld45_standard.json")),
+    ("cutting_ld8_impact_damper_balls", include_str!("../../examples/cutting/cutting_ld8_impact_damper_balls.json")),
     ("cutting_scan_ld7_tap_test", include_str!("../../examples/thesis/cutting_scan_ld7_tap_test.json")),
     ("overhang_limit_table12_standard", include_str!("../../examples/thesis/overhang_limit_table12_standard.json")),
     ("modal_table2_ld3", include_str!("../../examples/thesis/modal_table2_ld3.json")),

@@ -179,3 +179,53 @@ async fn overhang_limit_for_cam() {
     assert!(r.text().await.unwrap().contains("/cutting/depth_of_cut_m"));
     s.stop().await;
 }
+
+/// A cut of the impact-damper bar with its balls in the bar (`damper_model` `balls`, the default with a damper):
+/// the balls impact, the result says which model ran and carries the linear route (ζ_eq of a short grid sweep)
+/// beside it; `zeta_eq` runs the linear kernel instead; a bad tolerance is a 422 naming the field.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_impact_damper_bar_cut_with_its_balls() {
+    let db = TestDb::new(Backend::Sqlite).await;
+    let s = TestServer::start(&db, &[]).await;
+    let mut doc = crate::common::example("cutting_ld45_standard");
+    doc["bar"]["overhang_m"] = json!(0.096);
+    doc["damper"] = json!({"balls": 5, "ball_diameter_m": 0.008, "ball_mass_kg": 0.0021071,
+                           "cavity_diameter_m": 0.00833, "restitution": 0.6, "friction_coefficient": 0.1});
+    doc["excitation"] = json!({"force_x_n": 1.78, "force_y_n": 2.136});
+    // a short three-point grid sweep: this test is about the cut, not about ζ_eq
+    doc["damper_sweep"] = json!({"frequency_ratio": {"from": 0.95, "to": 1.05, "count": 3}, "ensemble": 1,
+                                 "simulation": {"transient_periods": 20, "measured_periods": 40}});
+    doc["cutting"]["depth_of_cut_m"] = json!(2.0e-4);
+    doc["simulation"] = json!({"duration_s": 0.08});
+    let mut results = Vec::new();
+    for model in [None, Some("zeta_eq")] {
+        let mut d = doc.clone();
+        if let Some(m) = model {
+            d["simulation"]["damper_model"] = json!(m);
+        }
+        let (status, id) = s.submit(&d).await;
+        assert_eq!(status, 202);
+        let job = s.wait_finished(&id).await;
+        assert_eq!(job["status"], "succeeded", "{job}");
+        results.push(s.get_json(&format!("/v1/jobs/{id}/result")).await);
+    }
+    let (balls, zeta) = (&results[0], &results[1]);
+    assert_eq!(balls["damper_model"], "balls");
+    assert!(balls["balls"]["impacts"].as_u64().unwrap() > 0, "{}", balls["balls"]);
+    assert!(balls["balls"]["steps"].as_u64().unwrap() > 0);
+    assert_eq!(zeta["damper_model"], "zeta_eq");
+    assert!(zeta.get("balls").is_none());
+    // both carry the same linear route (the sweep's ζ_eq in mode 1)
+    assert_eq!(balls["linear"]["limit_depth_m"], zeta["linear"]["limit_depth_m"]);
+    assert_eq!(balls["zeta_eq_basis"], "grid_sdof_fit");
+    for r in [balls, zeta] {
+        assert!(["stable", "chatter"].contains(&r["verdict"].as_str().unwrap()));
+        assert!(r["detail"]["normal_displacement_m"].as_array().unwrap().len() > 100);
+    }
+    let mut bad = doc.clone();
+    bad["simulation"]["relative_tolerance"] = json!(0.5);
+    let r = s.post_json("/v1/jobs", &bad).await;
+    assert_eq!(r.status(), 422);
+    assert!(r.text().await.unwrap().contains("/simulation/relative_tolerance"));
+    s.stop().await;
+}

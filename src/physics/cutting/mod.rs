@@ -26,9 +26,10 @@
 //! z(t − T) at the stage times t, t + h/2, t + h is a stored grid value or the cubic Hermite midpoint of two (value
 //! and slope stored), fourth-order accurate like the integrator. Written here rather than with the impact solver's
 //! adaptive Dormand–Prince: an adaptive step would need the surface interpolated at arbitrary past times and gains
-//! nothing for a linear structure whose fastest mode fixes the step anyway. The balls of the impact damper are not
-//! in this kernel: an impact-damper bar enters through its modes (with ζ_eq, as in the linear route), and the
-//! coupling with the impact solver is still to be built.
+//! nothing for a linear structure whose fastest mode fixes the step anyway. The impact damper's balls are in a kernel
+//! of their own ([`simulate_with_balls`], module `balls`): the impact solver's modal bar, contact laws, friction and
+//! gravity, integrated with its error-controlled Dormand–Prince pair and the surface history interpolated at the
+//! stage times; without balls it integrates these same equations (unit-tested against this kernel).
 //!
 //! # Verdict
 //! * the growth rate of the regenerative mode: the slope of ln RMS of y − y_eq over consecutive windows of four
@@ -39,6 +40,8 @@
 //! * the shop-floor criterion beside it: the RMS acceleration along n over the settled window against a limit
 //!   (the thesis uses 100 m/s²), reported, not mixed into the verdict.
 
+mod assess;
+mod balls;
 mod boundary;
 mod root;
 mod sim;
@@ -46,9 +49,11 @@ mod sim;
 #[cfg(test)]
 mod tests;
 
+pub use assess::{CuttingRun, GrowthFit, Verdict, VerdictBasis};
+pub use balls::{BallCut, BallCutStats, BallCuttingRun, simulate_with_balls};
 pub use boundary::{SimulatedLimit, simulated_limit};
 pub use root::{characteristic_root, characteristic_root_from};
-pub use sim::{CuttingRun, GrowthFit, Verdict, VerdictBasis, simulate};
+pub use sim::simulate;
 
 use std::f64::consts::PI;
 
@@ -112,6 +117,9 @@ pub enum CuttingError {
     /// A bracket for the simulated limit does not contain a change of verdict.
     #[error("{field}: {reason}")]
     NoBracket { field: &'static str, reason: String },
+    /// The impact damper's system is invalid (the impact solver's checks and field names).
+    #[error("{field}: {reason}")]
+    Damper { field: String, reason: String },
     /// The state overflowed (inputs too extreme for f64 arithmetic).
     #[error("the simulated state became non-finite at t = {time_s} s; the inputs are too extreme")]
     NonFinite { time_s: f64 },
@@ -248,3 +256,6 @@ pub(crate) fn validate(p: &CuttingProblem) -> Result<Validated, CuttingError> {
         sample_every: (spp / SAMPLES_PER_MODE_PERIOD).max(1) as usize,
     })
 }
+
+#[cfg(test)]
+mod tests_balls;

@@ -22,6 +22,7 @@ pub mod state;
 pub mod timing;
 
 pub use excitation::{Excitation, ForceSeries, HarmonicForce};
+pub(crate) use rhs::tanh_fast;
 pub use sim::{BallState, BallStats, EnergyLedger, InitialState, RunSettings, SimOutput, SolverStats, simulate};
 
 use crate::physics::contact::ContactLaw;
