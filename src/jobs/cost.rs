@@ -62,8 +62,15 @@ pub fn cost(spec: &JobSpec) -> JobCost {
                 }
                 _ => 0.0,
             };
-            let driver = if sweep_units > lobes { "damper" } else { "max_points_per_lobe" };
-            JobCost { work_units: lobes + sweep_units, parts: 1, driver }
+            let band_units = job.band().map_or(0.0, |b| band(b, job.source()));
+            let driver = if band_units > lobes.max(sweep_units) {
+                "band.draws"
+            } else if sweep_units > lobes {
+                "damper"
+            } else {
+                "max_points_per_lobe"
+            };
+            JobCost { work_units: lobes + sweep_units + band_units, parts: 1, driver }
         }
         JobSpec::Cutting(job) => cutting(job),
         JobSpec::CuttingScan(job) => {
@@ -91,6 +98,17 @@ pub fn cost(spec: &JobSpec) -> JobCost {
         }
         JobSpec::Reconcile(job) => reconcile(job),
     }
+}
+
+/// A band: every draw (and two per uncertain parameter for the gradient) builds the chatter grid, ~0.1 core-ms
+/// per mode, and solves the limit at every band speed, ~5 µs per mode and speed.
+fn band(b: &super::stability::Band, source: &ModeSource) -> f64 {
+    let modes = match source {
+        ModeSource::Explicit(m) => m.len(),
+        ModeSource::Bar { modes, .. } => *modes,
+    } as f64;
+    let solves = (b.draws + 1 + 6 * b.uncertainties.len()) as f64;
+    solves * modes * (0.1 + 5e-3 * b.speeds as f64)
 }
 
 /// A cut: ~0.3 µs per RK4 step and mode (release), the steps fixed by the fastest mode; a bar source is costed
@@ -221,5 +239,26 @@ mod tests {
         let big = cost(&job(10, 100_000));
         assert_eq!(big.driver, "frf.frequency_hz.count");
         assert!(big.work_units > 100.0 * small.work_units);
+    }
+
+    /// A stability band costs about its draws × speeds (2000 × 200 on one mode: ≈ 2 core-seconds) and names
+    /// `band.draws`; without a band the lobes are a few units.
+    #[test]
+    fn a_stability_band_dominates_its_jobs_cost() {
+        use crate::jobs::stability::{Band, StabilityJob};
+        use crate::physics::stability::{Mode, ModeUncertainty, SpeedRange};
+        let modes = ModeSource::Explicit(vec![Mode::sdof(725.0, 1.2e6, 0.02)]);
+        let plain = StabilityJob::new(modes, 0.0, 2e9, SpeedRange { from_rpm: 4000.0, to_rpm: 20000.0 }, 400).unwrap();
+        let u = ModeUncertainty { natural_frequency_hz: 1.0, stiffness_n_m: 1e4, damping_ratio: 1e-3 };
+        let band = Band { uncertainties: vec![u], probabilities: vec![0.05, 0.95], draws: 2000, seed: 1, speeds: 200 };
+        let c0 = cost(&JobSpec::Stability(plain.clone()));
+        let c1 = cost(&JobSpec::Stability(plain.with_band(band).unwrap()));
+        assert_eq!((c0.driver, c1.driver), ("max_points_per_lobe", "band.draws"));
+        assert!(
+            c0.work_units < 10.0 && (1000.0..5000.0).contains(&c1.work_units),
+            "{} {}",
+            c0.work_units,
+            c1.work_units
+        );
     }
 }

@@ -12,8 +12,8 @@ use super::JobError;
 use super::forced::{FrfSweepJob, FrfSweepOutput, run_sweep};
 use crate::physics::beam::{BoringBar, ModalSolution};
 use crate::physics::stability::{
-    BandQuery, Mode, ModeUncertainty, SafeDepth, SafeDepthQuery, SpeedRange, StabilityDiagram, StabilityError,
-    StabilityProblem, limit_band, safe_depth as kernel_safe_depth, stability_diagram,
+    BandQuery, LimitBand, MAX_DRAWS, Mode, ModeUncertainty, SafeDepth, SafeDepthQuery, SpeedRange, StabilityDiagram,
+    StabilityError, StabilityProblem, limit_band, safe_depth as kernel_safe_depth, stability_diagram,
 };
 use crate::physics::{Cancel, Progress};
 
@@ -42,6 +42,43 @@ pub struct StabilityJob {
     specific_cutting_force_n_m2: f64,
     spindle_speed_rpm: SpeedRange,
     max_points_per_lobe: usize,
+    /// The envelope's uncertainty band, when asked for (explicit modes only).
+    band: Option<Band>,
+}
+
+/// The uncertainty band of a stability job's envelope: the explicit modes' standard uncertainties and where and how
+/// to propagate them (the band kernel, [`limit_band`], at evenly spaced speeds over the job's range).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// One per explicit mode.
+    pub uncertainties: Vec<ModeUncertainty>,
+    /// Probabilities of the quantiles, each in (0, 1), ascending without repeats.
+    pub probabilities: Vec<f64>,
+    /// Monte Carlo draws, [`MIN_BAND_DRAWS`] … [`MAX_DRAWS`].
+    pub draws: usize,
+    pub seed: u64,
+    /// Evenly spaced speeds over the job's range, ends included: [`BAND_SPEEDS`].
+    pub speeds: usize,
+}
+
+/// Fewest Monte Carlo draws of a band or a confidence (fewer leave the 5 % quantile to a handful of draws).
+pub const MIN_BAND_DRAWS: usize = 100;
+
+/// How many speeds a band may have.
+pub const BAND_SPEEDS: std::ops::RangeInclusive<usize> = 2..=2000;
+
+/// What a band's Monte Carlo draws (the `basis` of the result's band).
+pub const BAND_BASIS: &str = "every draw takes each mode's natural frequency, stiffness and damping ratio from \
+    independent normal distributions about the given values with the given standard uncertainties, truncated to \
+    f > 0, k > 0, 0 < ζ < 1 (redrawn outside), and solves the exact stability limit at every band speed; the \
+    linearised quantiles are nominal + z_p · σ, σ from a central-difference gradient";
+
+/// The band of a job's result: the kernel's quantiles and what they were drawn with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityBand {
+    pub band: LimitBand,
+    pub uncertainties: Vec<ModeUncertainty>,
+    pub seed: u64,
 }
 
 impl StabilityJob {
@@ -79,6 +116,7 @@ impl StabilityJob {
             specific_cutting_force_n_m2,
             spindle_speed_rpm,
             max_points_per_lobe,
+            band: None,
         };
         match crate::physics::stability::limit_depth_at(&problem(&job, probe), spindle_speed_rpm.from_rpm) {
             // no limit exactly at the range end is not an input error
@@ -94,6 +132,82 @@ impl StabilityJob {
     pub fn max_points_per_lobe(&self) -> usize {
         self.max_points_per_lobe
     }
+
+    pub fn band(&self) -> Option<&Band> {
+        self.band.as_ref()
+    }
+
+    /// The same job with an uncertainty band of its envelope, checked (errors name the job document's fields:
+    /// `band`, `band.probabilities[i]`, `band.draws`, `band.speeds`, `modes[j].uncertainty.…`).
+    pub fn with_band(mut self, band: Band) -> Result<Self, JobError> {
+        let invalid = |field: String, reason: String| Err(JobError::Invalid { field, reason });
+        let ModeSource::Explicit(modes) = &self.source else {
+            return invalid(
+                "band".into(),
+                "a band needs explicit modes with their uncertainty (a bar model's modes have none)".into(),
+            );
+        };
+        if band.uncertainties.len() != modes.len() {
+            return invalid(
+                "band".into(),
+                format!("{} uncertainties for {} modes", band.uncertainties.len(), modes.len()),
+            );
+        }
+        for (j, u) in band.uncertainties.iter().enumerate() {
+            for (name, v) in [
+                ("natural_frequency_hz", u.natural_frequency_hz),
+                ("stiffness_n_m", u.stiffness_n_m),
+                ("damping_ratio", u.damping_ratio),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return invalid(
+                        format!("modes[{j}].uncertainty.{name}"),
+                        format!("must be finite and >= 0, got {v}"),
+                    );
+                }
+            }
+        }
+        if band.uncertainties.iter().all(|u| *u == ModeUncertainty::default()) {
+            return invalid(
+                "band".into(),
+                "no mode has an uncertainty: give modes[].uncertainty (standard uncertainties of f, k, ζ)".into(),
+            );
+        }
+        if band.probabilities.is_empty() || band.probabilities.len() > 20 {
+            return invalid(
+                "band.probabilities".into(),
+                format!("give 1…20 probabilities, got {}", band.probabilities.len()),
+            );
+        }
+        for (i, p) in band.probabilities.iter().enumerate() {
+            if !(p.is_finite() && *p > 0.0 && *p < 1.0) {
+                return invalid(format!("band.probabilities[{i}]"), format!("must be in (0, 1), got {p}"));
+            }
+            if i > 0 && *p <= band.probabilities[i - 1] {
+                return invalid(
+                    format!("band.probabilities[{i}]"),
+                    format!("must be above the one before ({}): ascending, no repeats", band.probabilities[i - 1]),
+                );
+            }
+        }
+        if !(MIN_BAND_DRAWS..=MAX_DRAWS).contains(&band.draws) {
+            return invalid("band.draws".into(), format!("must be {MIN_BAND_DRAWS}…{MAX_DRAWS}, got {}", band.draws));
+        }
+        if !BAND_SPEEDS.contains(&band.speeds) {
+            return invalid(
+                "band.speeds".into(),
+                format!("must be {}…{}, got {}", BAND_SPEEDS.start(), BAND_SPEEDS.end(), band.speeds),
+            );
+        }
+        self.band = Some(band);
+        Ok(self)
+    }
+}
+
+/// `n` evenly spaced speeds over the range, both ends included (n ≥ 2).
+pub fn band_speeds(range: SpeedRange, n: usize) -> Vec<f64> {
+    let step = (range.to_rpm - range.from_rpm) / (n - 1) as f64;
+    (0..n).map(|i| if i + 1 == n { range.to_rpm } else { range.from_rpm + step * i as f64 }).collect()
 }
 
 #[derive(Debug, Clone)]
@@ -102,6 +216,8 @@ pub struct StabilityOutput {
     pub modes: Vec<Mode>,
     /// ζ_eq and its bootstrap error when a damper sweep ran.
     pub zeta_eq: Option<ZetaEq>,
+    /// The envelope's uncertainty band, when the job asked for one.
+    pub band: Option<StabilityBand>,
 }
 
 /// The impact damper's equivalent damping of mode 1, its standard error, and what it was read from.
@@ -219,8 +335,44 @@ fn problem(job: &StabilityJob, modes: Vec<Mode>) -> StabilityProblem {
 
 pub fn run(job: &StabilityJob, progress: &dyn Progress, cancel: &dyn Cancel) -> Result<StabilityOutput, JobError> {
     let (modes, zeta_eq) = modes(job, progress, cancel)?;
-    let diagram = stability_diagram(&problem(job, modes.clone())).map_err(job_error)?;
-    Ok(StabilityOutput { diagram, modes, zeta_eq })
+    let p = problem(job, modes.clone());
+    let diagram = stability_diagram(&p).map_err(job_error)?;
+    let band = match &job.band {
+        None => None,
+        Some(b) => {
+            if cancel.is_cancelled() {
+                return Err(JobError::Cancelled);
+            }
+            progress.report(0.05);
+            let q = BandQuery {
+                spindle_speeds_rpm: band_speeds(job.spindle_speed_rpm, b.speeds),
+                probabilities: b.probabilities.clone(),
+                draws: b.draws,
+                seed: b.seed,
+            };
+            let band = limit_band(&p, &b.uncertainties, &q).map_err(|e| band_error(e, true))?;
+            Some(StabilityBand { band, uncertainties: b.uncertainties.clone(), seed: b.seed })
+        }
+    };
+    Ok(StabilityOutput { diagram, modes, zeta_eq, band })
+}
+
+/// A band kernel error with the document's names: the uncertainties live in the modes; a band's probabilities,
+/// draws and speeds under `band` (a confidence checks its own before the kernel sees them).
+fn band_error(e: StabilityError, band: bool) -> JobError {
+    match job_error(e) {
+        JobError::Invalid { field, reason } if field.starts_with("uncertainty") => JobError::Invalid {
+            field: field.replacen("uncertainty[", "modes[", 1).replacen("].", "].uncertainty.", 1),
+            reason,
+        },
+        JobError::Invalid { field, reason } if band && (field.starts_with("probabilities") || field == "draws") => {
+            JobError::Invalid { field: format!("band.{field}"), reason }
+        }
+        JobError::Invalid { field, reason } if band && field.starts_with("spindle_speeds_rpm") => {
+            JobError::Invalid { field: "band.speeds".into(), reason }
+        }
+        other => other,
+    }
 }
 
 /// Safe depth of cut at a spindle speed (CAM use).
@@ -272,10 +424,10 @@ pub fn confident_limit(job: &StabilityJob, spindle_speed_rpm: f64, c: &Confidenc
             reason: format!("must be in (0.5, 1), got {}", c.probability),
         });
     }
-    if !(100..=crate::physics::stability::MAX_DRAWS).contains(&c.draws) {
+    if !(MIN_BAND_DRAWS..=MAX_DRAWS).contains(&c.draws) {
         return Err(JobError::Invalid {
             field: "confidence.draws".into(),
-            reason: format!("must be 100…{}, got {}", crate::physics::stability::MAX_DRAWS, c.draws),
+            reason: format!("must be {MIN_BAND_DRAWS}…{MAX_DRAWS}, got {}", c.draws),
         });
     }
     let q = BandQuery {
@@ -284,13 +436,7 @@ pub fn confident_limit(job: &StabilityJob, spindle_speed_rpm: f64, c: &Confidenc
         draws: c.draws,
         seed: c.seed,
     };
-    let band = limit_band(&problem(job, modes.clone()), &c.uncertainties, &q).map_err(|e| match job_error(e) {
-        JobError::Invalid { field, reason } if field.starts_with("uncertainty") => JobError::Invalid {
-            field: field.replacen("uncertainty[", "modes[", 1).replacen("].", "].uncertainty.", 1),
-            reason,
-        },
-        other => other,
-    })?;
+    let band = limit_band(&problem(job, modes.clone()), &c.uncertainties, &q).map_err(|e| band_error(e, false))?;
     Ok(ConfidentLimit {
         probability: c.probability,
         nominal_limit_m: band.nominal_m[0],
@@ -299,4 +445,111 @@ pub fn confident_limit(job: &StabilityJob, spindle_speed_rpm: f64, c: &Confidenc
         linearised_std_m: band.linearised_std_m[0],
         draws: band.draws,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::stability::limit_depth_at;
+    use crate::physics::{NeverCancel, NoProgress};
+
+    const RANGE: SpeedRange = SpeedRange { from_rpm: 4000.0, to_rpm: 20000.0 };
+
+    /// The thesis bar's first mode (725 Hz, tip stiffness 1.2e6 N/m, ζ 0.02), K_f 2e9 N/m².
+    fn sdof_job() -> StabilityJob {
+        let mode = Mode::sdof(725.0, 1.2e6, 0.02);
+        StabilityJob::new(ModeSource::Explicit(vec![mode]), 0.0, 2e9, RANGE, 100).unwrap()
+    }
+
+    fn band(uncertainty: ModeUncertainty) -> Band {
+        Band {
+            uncertainties: vec![uncertainty],
+            probabilities: vec![0.05, 0.5, 0.95],
+            draws: 2000,
+            seed: 7,
+            speeds: 200,
+        }
+    }
+
+    /// Issue 15 item 5 through the `stability` job: the SDOF mode with k and ζ uncertain (3 % and 5 % standard
+    /// uncertainties) and f_n known exactly, so that the lobes do not move in speed and the limit at a speed is
+    /// proportional to k and smooth in ζ: linearisation holds. At all 200 band speeds (4000…20000 rpm, lobe flanks
+    /// and pocket peaks included) the 5 % and 95 % quantiles of 2000 Monte Carlo draws and of the linearisation agree
+    /// within 5 % (asserted; the largest difference is printed), and the 5 % quantile — both ways — lies below the
+    /// nominal limit at every band speed, that limit solved here speed by speed on its own (`limit_depth_at`); the
+    /// band's nominal equals it to 1e-12.
+    #[test]
+    fn the_jobs_band_agrees_with_its_linearisation_and_lies_below_the_envelope() {
+        let u = ModeUncertainty { natural_frequency_hz: 0.0, stiffness_n_m: 0.03 * 1.2e6, damping_ratio: 0.05 * 0.02 };
+        let job = sdof_job().with_band(band(u)).unwrap();
+        let start = std::time::Instant::now();
+        let out = run(&job, &NoProgress, &NeverCancel).unwrap();
+        let elapsed = start.elapsed();
+        let b = &out.band.as_ref().expect("asked for").band;
+        assert_eq!(b.spindle_speeds_rpm.len(), 200);
+        assert_eq!((b.spindle_speeds_rpm[0], b.spindle_speeds_rpm[199]), (4000.0, 20000.0));
+        assert_eq!(b.monte_carlo_m.len(), 3);
+        let p = problem(&job, out.modes.clone());
+        let (mut worst, mut worst_at) = (0.0f64, 0.0);
+        let mut lowest_margin = f64::INFINITY;
+        for (s, &n) in b.spindle_speeds_rpm.iter().enumerate() {
+            for i in [0, 2] {
+                let (mc, lin) = (b.monte_carlo_m[i][s], b.linearised_m[i][s]);
+                let d = (mc / lin - 1.0).abs();
+                assert!(d < 0.05, "{n} rpm, p {}: MC {mc:e} vs linearised {lin:e}", b.probabilities[i]);
+                if d > worst {
+                    (worst, worst_at) = (d, n);
+                }
+            }
+            let nominal = limit_depth_at(&p, n).unwrap().depth_m;
+            assert!((b.nominal_m[s] / nominal - 1.0).abs() < 1e-12, "{n} rpm: {} vs {nominal}", b.nominal_m[s]);
+            assert!(b.monte_carlo_m[0][s] < nominal && b.linearised_m[0][s] < nominal, "{n} rpm");
+            lowest_margin = lowest_margin.min(1.0 - b.monte_carlo_m[0][s] / nominal);
+            assert!(b.monte_carlo_m[0][s] < b.monte_carlo_m[1][s] && b.monte_carlo_m[1][s] < b.monte_carlo_m[2][s]);
+        }
+        println!(
+            "band of 2000 draws at 200 speeds in {elapsed:.2?}: MC and linearised 5 %/95 % quantiles within {:.2} % \
+             (worst at {worst_at:.0} rpm); the 5 % quantile at least {:.1} % below the nominal limit",
+            100.0 * worst,
+            100.0 * lowest_margin
+        );
+        // seeded: the same band again
+        assert_eq!(run(&job, &NoProgress, &NeverCancel).unwrap().band, out.band);
+    }
+
+    #[test]
+    fn a_band_is_checked_by_field() {
+        let u = ModeUncertainty { natural_frequency_hz: 1.0, stiffness_n_m: 1e4, damping_ratio: 1e-3 };
+        let field = |b: Band| match sdof_job().with_band(b) {
+            Err(JobError::Invalid { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(field(Band { probabilities: vec![0.05, 1.2], ..band(u) }), "band.probabilities[1]");
+        assert_eq!(field(Band { probabilities: vec![0.5, 0.5], ..band(u) }), "band.probabilities[1]");
+        assert_eq!(field(Band { probabilities: vec![0.0], ..band(u) }), "band.probabilities[0]");
+        assert_eq!(field(Band { probabilities: vec![], ..band(u) }), "band.probabilities");
+        assert_eq!(field(Band { draws: 99, ..band(u) }), "band.draws");
+        assert_eq!(field(Band { draws: MAX_DRAWS + 1, ..band(u) }), "band.draws");
+        assert_eq!(field(Band { speeds: 1, ..band(u) }), "band.speeds");
+        assert_eq!(field(Band { speeds: 2001, ..band(u) }), "band.speeds");
+        assert_eq!(field(band(ModeUncertainty { damping_ratio: -1e-3, ..u })), "modes[0].uncertainty.damping_ratio");
+        assert_eq!(field(band(ModeUncertainty::default())), "band");
+        let bar = ModeSource::Bar {
+            bar: Box::new(crate::physics::beam::BoringBar::thesis(0.112, 4.25e10)),
+            modes: 2,
+            modal_damping: vec![0.0045],
+            entering_angle_deg: 90.0,
+            damper_sweep: None,
+            mode1_damping_override: None,
+        };
+        let job = StabilityJob::new(bar, 0.0, 2e9, RANGE, 100).unwrap();
+        assert!(matches!(job.with_band(band(u)), Err(JobError::Invalid { field, .. }) if field == "band"));
+        assert!(sdof_job().with_band(band(u)).is_ok());
+    }
+
+    #[test]
+    fn band_speeds_are_evenly_spaced_with_both_ends() {
+        let s = band_speeds(RANGE, 5);
+        assert_eq!(s, vec![4000.0, 8000.0, 12000.0, 16000.0, 20000.0]);
+    }
 }
