@@ -20,6 +20,7 @@ pub mod reconcile;
 pub mod reconcile_result;
 pub mod recordings;
 pub mod stability;
+pub mod stability_band;
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;

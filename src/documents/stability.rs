@@ -5,9 +5,10 @@ use utoipa::ToSchema;
 
 use super::bar::{BarDoc, ClampDoc, ModelDoc, boring_bar};
 use super::forced::{DamperDoc, ExcitationDoc, FrfSweepJobDoc, PeakSearchDoc, RatioRangeDoc, SimulationDoc};
+pub use super::stability_band::{BandDoc, StabilityBandDoc};
 use super::{DtoError, JobDocument};
 use crate::jobs::forced::FrfSweepJob;
-use crate::jobs::stability::{Confidence, ConfidentLimit, ModeSource, StabilityJob, StabilityOutput, ZetaEq};
+use crate::jobs::stability::{Band, Confidence, ConfidentLimit, ModeSource, StabilityJob, StabilityOutput, ZetaEq};
 use crate::physics::stability::{
     BetterSpeedKind, EnvelopePoint, Mode, ModeUncertainty, SafeDepth, SafeDepthQuery, SpeedRange,
     rpm_from_cutting_speed,
@@ -24,7 +25,7 @@ pub struct ToolModeDoc {
     #[serde(default)]
     pub direction_deg: f64,
     /// Standard uncertainties of f_n, k and ζ (as a recording analysis reports them, or by hand), for a safe depth
-    /// at a `confidence`.
+    /// at a `confidence` or a stability job's `band`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<ModeUncertaintyDoc>,
 }
@@ -160,6 +161,9 @@ pub struct StabilityJobDoc {
     /// Most points per returned lobe; default 400.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_points_per_lobe: Option<usize>,
+    /// Also the uncertainty band of the envelope (explicit modes with `uncertainty`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub band: Option<BandDoc>,
 }
 
 /// The parts a stability-type document shares (also the `cutting` job's).
@@ -316,17 +320,48 @@ impl StabilityJobDoc {
     }
 }
 
+/// The band request with the explicit modes' uncertainties (a mode without `uncertainty` is known exactly); a bar
+/// model's modes have none: refused naming `/band`.
+fn band_request(b: &BandDoc, modes: &ModesDoc) -> Result<Band, DtoError> {
+    let ModesDoc::List(list) = modes else {
+        return Err(DtoError::new(
+            "/band",
+            "a band needs explicit modes with their uncertainty (a bar model's modes have none)".into(),
+        ));
+    };
+    Ok(Band {
+        uncertainties: list.iter().map(|m| uncertainty(m.uncertainty.unwrap_or_default())).collect(),
+        probabilities: b.probabilities.clone(),
+        draws: b.draws,
+        seed: b.seed,
+        speeds: b.speeds,
+    })
+}
+
+fn uncertainty(u: ModeUncertaintyDoc) -> ModeUncertainty {
+    ModeUncertainty {
+        natural_frequency_hz: u.natural_frequency_hz,
+        stiffness_n_m: u.stiffness_n_m,
+        damping_ratio: u.damping_ratio,
+    }
+}
+
 impl TryFrom<&StabilityJobDoc> for StabilityJob {
     type Error = DtoError;
     fn try_from(d: &StabilityJobDoc) -> Result<Self, DtoError> {
-        StabilityJob::new(
+        let band = d.band.as_ref().map(|b| band_request(b, &d.modes)).transpose()?;
+        let job = StabilityJob::new(
             d.source().mode_source(None)?,
             d.force_angle_deg,
             d.cutting.specific_cutting_force_n_m2,
             speed_range(&d.spindle_speed_rpm, "/spindle_speed_rpm")?,
             d.max_points_per_lobe.unwrap_or(400),
         )
-        .map_err(DtoError::from_job)
+        .map_err(DtoError::from_job)?;
+        match band {
+            Some(b) => job.with_band(b).map_err(DtoError::from_job),
+            None => Ok(job),
+        }
     }
 }
 
@@ -419,17 +454,7 @@ impl SafeDepthRequestDoc {
             ));
         };
         Ok(Some(Confidence {
-            uncertainties: list
-                .iter()
-                .map(|m| {
-                    let u = m.uncertainty.unwrap_or_default();
-                    ModeUncertainty {
-                        natural_frequency_hz: u.natural_frequency_hz,
-                        stiffness_n_m: u.stiffness_n_m,
-                        damping_ratio: u.damping_ratio,
-                    }
-                })
-                .collect(),
+            uncertainties: list.iter().map(|m| uncertainty(m.uncertainty.unwrap_or_default())).collect(),
             probability: c.probability,
             draws: c.draws.unwrap_or(2000),
             seed: c.seed.unwrap_or(1),
@@ -561,6 +586,9 @@ pub struct StabilityResultDoc {
     /// gain, the safe side), `grid_sdof_fit` (SDOF fit of a grid sweep) or `given`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zeta_eq_basis: Option<String>,
+    /// With `band`: the envelope's uncertainty band (the `modes` above then carry their `uncertainty`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub band: Option<StabilityBandDoc>,
 }
 
 pub(super) fn modes_doc(m: &[Mode]) -> Vec<ToolModeDoc> {
@@ -601,10 +629,25 @@ impl From<&StabilityOutput> for StabilityResultDoc {
                 })
                 .collect(),
             envelope: d.envelope.iter().map(EnvelopePointDoc::from).collect(),
-            modes: modes_doc(&o.modes),
+            modes: match &o.band {
+                None => modes_doc(&o.modes),
+                Some(b) => modes_doc(&o.modes)
+                    .into_iter()
+                    .zip(&b.uncertainties)
+                    .map(|(m, u)| ToolModeDoc {
+                        uncertainty: Some(ModeUncertaintyDoc {
+                            natural_frequency_hz: u.natural_frequency_hz,
+                            stiffness_n_m: u.stiffness_n_m,
+                            damping_ratio: u.damping_ratio,
+                        }),
+                        ..m
+                    })
+                    .collect(),
+            },
             zeta_eq: o.zeta_eq.map(|z| z.value),
             zeta_eq_std: o.zeta_eq.and_then(|z| z.std),
             zeta_eq_basis: o.zeta_eq.map(|z| z.basis.as_str().to_string()),
+            band: o.band.as_ref().map(StabilityBandDoc::from),
         }
     }
 }

@@ -68,6 +68,7 @@ pub const EXAMPLES: &[(&str, &str)] = &[
     ("parametric_map_ld7_gap_force", include_str!("../../examples/thesis/parametric_map_ld7_gap_force.json")),
     ("stability_ld7_standard", include_str!("../../examples/thesis/stability_ld7_standard.json")),
     ("stability_ld7_impact_damper", include_str!("../../examples/thesis/stability_ld7_impact_damper.json")),
+    ("stability_band_sdof", include_str!("../../examples/textbook/stability_band_sdof.json")),
     ("cutting_ld45_standard", include_str!("../../examples/thesis/cutting_ld45_standard.json")),
     ("cutting_scan_ld7_tap_test", include_str!("../../examples/thesis/cutting_scan_ld7_tap_test.json")),
     ("overhang_limit_table12_standard", include_str!("../../examples/thesis/overhang_limit_table12_standard.json")),
