@@ -9,6 +9,7 @@ use crate::documents::JobResultDoc;
 use crate::documents::forced_result::FrfSweepResultDoc;
 use crate::documents::map::MapParameterDoc;
 use crate::documents::modal::ModalResultDoc;
+use crate::documents::stability::{StabilityBandDoc, StabilityResultDoc};
 use crate::formats::cutpro_frf::write_cutpro_frf;
 use crate::formats::uff::{AxisInfo, Uff58, UffValues};
 use crate::formats::uff_write::write_uff58_binary;
@@ -161,32 +162,11 @@ pub fn tables(doc: &JobResultDoc) -> Vec<Table> {
                 .collect();
             vec![Table { name: "cells", title: "Map cells", columns, rows }]
         }
-        JobResultDoc::Stability(s) => vec![
-            Table {
-                name: "envelope",
-                title: "Stability limit (envelope)",
-                columns: cols(&["spindle_speed_rpm", "depth_m", "chatter_frequency_hz", "lobe_index"]),
-                rows: s
-                    .envelope
-                    .iter()
-                    .map(|p| row![p.spindle_speed_rpm, p.depth_m, p.chatter_frequency_hz, p.lobe_index])
-                    .collect(),
-            },
-            Table {
-                name: "lobes",
-                title: "Stability lobes",
-                columns: cols(&["lobe_index", "spindle_speed_rpm", "depth_m", "chatter_frequency_hz"]),
-                rows: s
-                    .lobes
-                    .iter()
-                    .flat_map(|l| {
-                        l.points
-                            .iter()
-                            .map(move |p| row![l.index, p.spindle_speed_rpm, p.depth_m, p.chatter_frequency_hz])
-                    })
-                    .collect(),
-            },
-        ],
+        JobResultDoc::Stability(s) => {
+            let mut t = stability_tables(s);
+            t.extend(s.band.as_ref().map(band_table));
+            t
+        }
         JobResultDoc::Cutting(c) => {
             let d = &c.detail;
             let e = &c.envelope;
@@ -486,6 +466,53 @@ pub fn tables(doc: &JobResultDoc) -> Vec<Table> {
             },
         ],
     }
+}
+
+/// The envelope and lobes of a stability result.
+fn stability_tables(s: &StabilityResultDoc) -> Vec<Table> {
+    vec![
+        Table {
+            name: "envelope",
+            title: "Stability limit (envelope)",
+            columns: cols(&["spindle_speed_rpm", "depth_m", "chatter_frequency_hz", "lobe_index"]),
+            rows: s
+                .envelope
+                .iter()
+                .map(|p| row![p.spindle_speed_rpm, p.depth_m, p.chatter_frequency_hz, p.lobe_index])
+                .collect(),
+        },
+        Table {
+            name: "lobes",
+            title: "Stability lobes",
+            columns: cols(&["lobe_index", "spindle_speed_rpm", "depth_m", "chatter_frequency_hz"]),
+            rows: s
+                .lobes
+                .iter()
+                .flat_map(|l| {
+                    l.points.iter().map(move |p| row![l.index, p.spindle_speed_rpm, p.depth_m, p.chatter_frequency_hz])
+                })
+                .collect(),
+        },
+    ]
+}
+
+/// A stability result's band: per speed the nominal limit, every Monte Carlo quantile, every linearised quantile and
+/// the linearised σ (columns named by probability, e.g. `monte_carlo_p0.05_depth_m`).
+fn band_table(b: &StabilityBandDoc) -> Table {
+    let mut columns = cols(&["spindle_speed_rpm", "nominal_depth_m"]);
+    columns.extend(b.probabilities.iter().map(|p| format!("monte_carlo_p{p}_depth_m")));
+    columns.extend(b.probabilities.iter().map(|p| format!("linearised_p{p}_depth_m")));
+    columns.push("linearised_std_m".into());
+    let rows = (0..b.spindle_speed_rpm.len())
+        .map(|s| {
+            let mut r = row![b.spindle_speed_rpm[s], b.nominal_depth_m[s]];
+            r.extend(b.monte_carlo_depth_m.iter().map(|q| Cell::from(q.get(s).copied())));
+            r.extend(b.linearised_depth_m.iter().map(|q| Cell::from(q.get(s).copied())));
+            r.push(Cell::from(b.linearised_std_m[s]));
+            r
+        })
+        .collect();
+    Table { name: "band", title: "Uncertainty band of the stability limit", columns, rows }
 }
 
 fn parameter_name(p: MapParameterDoc) -> &'static str {

@@ -3,6 +3,7 @@
 //! result and the CLI the one it just computed, the same way. A layer of its own, above the documents and below
 //! the service (`src/tidy_tests.rs`).
 
+mod band_plot;
 pub mod chart;
 pub mod export;
 mod plots;

@@ -2,6 +2,7 @@
 //! the CLI the one it just computed). Each kind lists its plots by name and title; a plot is drawn only when asked.
 //! Axes are in the units people read off a plot (µm, mm, Hz, rpm); the documents stay SI.
 
+use super::band_plot::band_series;
 use super::chart::{Heatmap, Mark, Marker, RefLine, Region, Series, XyChart, color, tick};
 use super::recordings;
 use super::{Draw, PlotEntry, PlotSpec, RenderError};
@@ -496,12 +497,18 @@ fn lobes(s: &StabilityResultDoc) -> Result<String, RenderError> {
     if let Some(first) = series.first_mut() {
         first.label = "lobes".into();
     }
+    if let Some(b) = &s.band {
+        series.extend(band_series(b, k));
+    }
     series.push(Series::line(
         "stability limit (envelope)",
         s.envelope.iter().map(|p| (p.spindle_speed_rpm, p.depth_m * k)).collect(),
         color(0),
     ));
-    let zeta = s.zeta_eq.map(|z| format!(", damper ζ_eq {:.2} %", 100.0 * z)).unwrap_or_default();
+    let mut zeta = s.zeta_eq.map(|z| format!(", damper ζ_eq {:.2} %", 100.0 * z)).unwrap_or_default();
+    if let Some(b) = &s.band {
+        zeta.push_str(&format!(", band of {} draws", b.draws));
+    }
     // the lobes rise far above the envelope; show the envelope's range
     XyChart {
         y_range: (top_m > 0.0).then_some((0.0, 1.35 * top_m * k)),
