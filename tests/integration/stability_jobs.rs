@@ -1,11 +1,14 @@
 //! The `stability` job and the safe-depth request: Eq. (54) and the lobe relation through the job document, the
-//! impact-damper bar's envelope raised by the ratio of ζ(1+ζ), and bad cutting data rejected by field.
+//! impact-damper bar's envelope raised by the ratio of ζ(1+ζ), bad cutting data rejected by field, and the
+//! envelope's uncertainty band over HTTP (result section, plot, CSV, 422s).
 
 use boresim::documents::stability::SafeDepthRequestDoc;
 use boresim::documents::{JobDocument, JobResultDoc};
 use boresim::jobs::{self, JobSpec};
 use boresim::physics::{NeverCancel, NoProgress};
 use serde_json::{Value, json};
+
+use crate::common::{Backend, TestDb, TestServer};
 
 fn example(name: &str) -> Value {
     let p = format!("{}/examples/thesis/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -182,4 +185,136 @@ fn safe_depth_at_a_confidence() {
     let err =
         jobs::stability::confident_limit(&job, q.spindle_speed_rpm, &doc.confidence().unwrap().unwrap()).unwrap_err();
     assert_eq!(boresim::documents::job_error_pointer(&err).unwrap().pointer, "/confidence/probability");
+}
+
+/// Issue 15 item 5 through the `stability` job over HTTP: the tap-test mode of
+/// `examples/textbook/stability_band_sdof.json` (0.2 %, 3 %, 5 % standard uncertainties on f, k, ζ; 500 draws at 50
+/// speeds to keep a debug run short) posted to the real server and polled; its result's `band` section spans the
+/// range end to end, its 5 %, 50 % and 95 % quantiles (Monte Carlo and linearised) lie in order around the nominal
+/// limit, which is never below a_lim,min (the quantiles' agreement is the job's unit test); the `lobes` plot draws
+/// the band with its probabilities in the legend; the `band` CSV table holds the same numbers bit for bit. A band
+/// with a bar model's modes or without any uncertainty, a bad or unsorted probability and too few draws are 422s
+/// naming the field.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn stability_band_over_http() {
+    let db = TestDb::new(Backend::Sqlite).await;
+    let s = TestServer::start(&db, &[]).await;
+    let path = format!("{}/examples/textbook/stability_band_sdof.json", env!("CARGO_MANIFEST_DIR"));
+    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    doc["band"]["draws"] = json!(500);
+    doc["band"]["speeds"] = json!(50);
+    let (status, id) = s.submit(&doc).await;
+    assert_eq!(status, 202);
+    let job = s.wait_finished(&id).await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    let r = s.get_json(&format!("/v1/jobs/{id}/result")).await;
+    let b = &r["band"];
+    let nums = |v: &Value| -> Vec<f64> { v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+    let speeds = nums(&b["spindle_speed_rpm"]);
+    assert_eq!(speeds.len(), 50);
+    assert_eq!((speeds[0], speeds[49]), (4000.0, 20000.0));
+    assert_eq!(nums(&b["probabilities"]), [0.05, 0.5, 0.95]);
+    assert_eq!(b["draws"], 500);
+    assert_eq!(b["seed"], 1);
+    assert!(b["basis"].as_str().unwrap().contains("truncated"), "{}", b["basis"]);
+    assert_eq!(r["modes"][0]["uncertainty"]["stiffness_n_m"], 36000.0);
+    let nominal = nums(&b["nominal_depth_m"]);
+    let mc: Vec<Vec<f64>> = b["monte_carlo_depth_m"].as_array().unwrap().iter().map(nums).collect();
+    let lin: Vec<Vec<f64>> = b["linearised_depth_m"].as_array().unwrap().iter().map(nums).collect();
+    let std = nums(&b["linearised_std_m"]);
+    assert_eq!((mc.len(), lin.len()), (3, 3));
+    let min = r["min_depth_m"].as_f64().unwrap();
+    for i in 0..50 {
+        assert!(nominal[i] >= min * (1.0 - 1e-9), "{} rpm", speeds[i]);
+        assert!(mc[0][i] < nominal[i] && nominal[i] < mc[2][i], "{} rpm", speeds[i]);
+        assert!(lin[0][i] < nominal[i] && nominal[i] < lin[2][i] && std[i] > 0.0, "{} rpm", speeds[i]);
+    }
+
+    // the lobes plot shows the band
+    let list = s.get_json(&format!("/v1/jobs/{id}/plots")).await;
+    let names: Vec<&str> = list["plots"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["lobes", "chatter_frequency"]);
+    let lobes = list["plots"].as_array().unwrap().iter().find(|p| p["name"] == "lobes").unwrap();
+    let svg = s.get(lobes["url"].as_str().unwrap()).await;
+    assert_eq!(svg.status(), 200);
+    let svg = svg.text().await.unwrap();
+    let xml = roxmltree::Document::parse(&svg).expect("well-formed SVG");
+    let texts: Vec<String> = xml
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| n.descendants().filter_map(|t| t.text()).collect::<String>())
+        .collect();
+    for want in
+        ["limit 5 %–95 % quantiles (Monte Carlo)", "limit 50 % quantile (Monte Carlo)", "n [rpm]", "depth of cut a ["]
+    {
+        assert!(texts.iter().any(|t| t.contains(want)), "{want} not among {texts:?}");
+    }
+
+    // the band table as CSV: the same numbers
+    let exports = s.get_json(&format!("/v1/jobs/{id}/exports")).await;
+    let url = exports["exports"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["url"].as_str().unwrap().ends_with("table=band"))
+        .unwrap_or_else(|| panic!("no band table among {exports}"))["url"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let body = s.get(&url).await.bytes().await.unwrap();
+    let mut rd = csv::Reader::from_reader(&body[..]);
+    let header: Vec<String> = rd.headers().unwrap().iter().map(str::to_owned).collect();
+    assert_eq!(
+        header,
+        [
+            "spindle_speed_rpm",
+            "nominal_depth_m",
+            "monte_carlo_p0.05_depth_m",
+            "monte_carlo_p0.5_depth_m",
+            "monte_carlo_p0.95_depth_m",
+            "linearised_p0.05_depth_m",
+            "linearised_p0.5_depth_m",
+            "linearised_p0.95_depth_m",
+            "linearised_std_m"
+        ]
+    );
+    let rows: Vec<Vec<f64>> =
+        rd.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 50);
+    for (i, row) in rows.iter().enumerate() {
+        let want = [speeds[i], nominal[i], mc[0][i], mc[1][i], mc[2][i], lin[0][i], lin[1][i], lin[2][i], std[i]];
+        assert_eq!(row[..], want[..], "row {i}");
+    }
+
+    // 422s naming the field
+    let mut bar = example("stability_ld7_standard.json");
+    bar["band"] = json!({});
+    let mut zero = doc.clone();
+    zero["modes"][0].as_object_mut().unwrap().remove("uncertainty");
+    let mut bad_p = doc.clone();
+    bad_p["band"]["probabilities"] = json!([0.05, 1.5]);
+    let mut unsorted = doc.clone();
+    unsorted["band"]["probabilities"] = json!([0.5, 0.05]);
+    let mut few = doc.clone();
+    few["band"]["draws"] = json!(10);
+    let mut unknown = doc.clone();
+    unknown["band"]["quantiles"] = json!([0.5]);
+    for (d, pointer) in [
+        (bar, "/band"),
+        (zero, "/band"),
+        (bad_p, "/band/probabilities/1"),
+        (unsorted, "/band/probabilities/1"),
+        (few, "/band/draws"),
+    ] {
+        let r = s.post_json("/v1/jobs", &d).await;
+        assert_eq!(r.status(), 422, "{pointer}");
+        let body: Value = r.json().await.unwrap();
+        let pointers: Vec<&str> =
+            body["errors"].as_array().unwrap().iter().filter_map(|e| e["pointer"].as_str()).collect();
+        assert_eq!(pointers, [pointer], "{body}");
+    }
+    let r = s.post_json("/v1/jobs", &unknown).await;
+    assert!(r.status() == 400 || r.status() == 422, "unknown band field: {}", r.status());
+    assert!(r.text().await.unwrap().contains("quantiles"));
+    s.stop().await;
 }

@@ -68,15 +68,31 @@ const SUMMARIES = {
         r.cells.map((c) => [...c.values.map((v) => fmt(v)), um(c.peak_rms_x_m), fmt(c.peak_gain), pct(c.zeta_eq)]))),
     ];
   },
-  stability: (r) => [
-    kvTable([
-      ['a_lim,min', `${mm(r.min_depth_m)} mm (${um(r.min_depth_m)} µm)`],
-      ['Chatter frequency at the minimum', `${fmt(r.min_depth_chatter_frequency_hz)} Hz`],
-      ['Lobes', String((r.lobes || []).length)],
-    ]),
-    dataTable(['mode', 'f [Hz]', 'k [N/µm]', 'ζ [%]', 'direction [°]'],
-      (r.modes || []).map((m, i) => [String(i + 1), fmt(m.natural_frequency_hz), nPerUm(m.stiffness_n_m), pct(m.damping_ratio), fmt(m.direction_deg)])),
-  ],
+  stability: (r) => {
+    const b = r.band;
+    const lo = b && b.monte_carlo_depth_m[0];
+    const lowest = lo && lo.reduce((a, v) => Math.min(a, v), Infinity);
+    const pc = (p) => `${fmt(100 * p)} %`;
+    return [
+      kvTable([
+        ['a_lim,min', `${mm(r.min_depth_m)} mm (${um(r.min_depth_m)} µm)`],
+        ['Chatter frequency at the minimum', `${fmt(r.min_depth_chatter_frequency_hz)} Hz`],
+        ['Lobes', String((r.lobes || []).length)],
+        b && ['Uncertainty band', `${b.probabilities.map(pc).join(', ')} quantiles at ${b.spindle_speed_rpm.length} speeds, ${b.draws} draws (seed ${b.seed})`],
+        b && [`Lowest ${pc(b.probabilities[0])} limit (Monte Carlo)`, `${um(lowest)} µm`],
+      ]),
+      dataTable(['mode', 'f [Hz]', 'k [N/µm]', 'ζ [%]', 'direction [°]', ...(b ? ['σ f [Hz]', 'σ k [N/µm]', 'σ ζ [%]'] : [])],
+        (r.modes || []).map((m, i) => {
+          const u = m.uncertainty || {};
+          return [String(i + 1), fmt(m.natural_frequency_hz), nPerUm(m.stiffness_n_m), pct(m.damping_ratio), fmt(m.direction_deg),
+            ...(b ? [fmt(u.natural_frequency_hz || 0), nPerUm(u.stiffness_n_m || 0), pct(u.damping_ratio || 0)] : [])];
+        })),
+      b ? more(`Band at ${b.spindle_speed_rpm.length} speeds`, dataTable(['n [rpm]', 'nominal [µm]',
+        ...b.probabilities.map((p) => `MC ${pc(p)} [µm]`), ...b.probabilities.map((p) => `linearised ${pc(p)} [µm]`)],
+      b.spindle_speed_rpm.map((n, s) => [fmt(n), um(b.nominal_depth_m[s]),
+        ...b.monte_carlo_depth_m.map((q) => um(q[s])), ...b.linearised_depth_m.map((q) => um(q[s]))]))) : null,
+    ];
+  },
   cutting: (r) => [
     el('p', { class: 'verdict', text: `${r.verdict} (${r.verdict_basis.replace(/_/g, ' ')})` }),
     kvTable([
