@@ -255,10 +255,10 @@ pub struct CuttingSeriesDoc {
 pub struct CuttingResultDoc {
     /// `stable` or `chatter`, by the regenerative criterion (`verdict_basis` says which test decided).
     pub verdict: String,
-    /// `growth_rate` (sign of the fitted growth, tool in the cut; with balls only beyond two standard errors),
+    /// `growth_rate` (sign of the fitted growth, tool in the cut; with balls: growth beyond two standard errors),
     /// `left_the_cut` (the tool still left the cut in the settled window), `no_growth_fit` (too short a run to fit;
-    /// called stable), with balls `limit_cycle` (no significant trend, the vibration held above the quiet level:
-    /// chatter) or `quiet` (no significant trend, settled vibration below 1e-4 of the steady deflection: stable).
+    /// called stable); with balls `decayed` (stable: the vibration over the run's last tenth is below 1 % of the
+    /// steady deflection) or `limit_cycle` (chatter: the balls hold the vibration at an amplitude).
     pub verdict_basis: String,
     /// `none` (no damper), `balls` (the balls simulated in the cut) or `zeta_eq` (mode 1 at the damper's ζ_eq).
     pub damper_model: String,
@@ -543,7 +543,7 @@ pub(super) fn basis_str(b: VerdictBasis) -> &'static str {
         VerdictBasis::LeftTheCut => "left_the_cut",
         VerdictBasis::NoGrowthFit => "no_growth_fit",
         VerdictBasis::LimitCycle => "limit_cycle",
-        VerdictBasis::Quiet => "quiet",
+        VerdictBasis::Decayed => "decayed",
     }
 }
 
@@ -600,7 +600,7 @@ impl TryFrom<&ScanCellDoc> for ScanCell {
             "left_the_cut" => VerdictBasis::LeftTheCut,
             "no_growth_fit" => VerdictBasis::NoGrowthFit,
             "limit_cycle" => VerdictBasis::LimitCycle,
-            "quiet" => VerdictBasis::Quiet,
+            "decayed" => VerdictBasis::Decayed,
             other => return Err(DtoError::new("/verdict_basis", format!("unknown basis {other:?}"))),
         };
         Ok(ScanCell {

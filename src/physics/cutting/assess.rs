@@ -19,9 +19,13 @@ const FLOOR_RELATIVE: f64 = 1e-9;
 const FLOOR_FEED_SHARE: f64 = 1e-6;
 /// With balls: a slope counts as growth or decay only beyond this many standard errors.
 const SIGNIFICANCE_SE: f64 = 2.0;
-/// With balls: a settled vibration (RMS about its mean) below this share of the steady deflection is quiet — the
-/// engagement transient, which starts at about the steady deflection, has fallen by 10⁴ — whatever its trend.
-const QUIET_RELATIVE: f64 = 1e-4;
+/// With balls: the cut is stable when the vibration over the run's last tenth (RMS about its mean) is below this
+/// share of the steady deflection — the engagement transient, which starts at about the steady deflection, has died
+/// out by a factor of 100. A vibration the balls hold at an amplitude (a limit cycle, chaotic or not) is chatter,
+/// whatever the slope of a fit through it says.
+const DECAYED_RELATIVE: f64 = 1e-2;
+/// … over this share of the run, at its end.
+const DECAYED_WINDOW: f64 = 0.1;
 
 /// What decided the verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,12 +37,12 @@ pub enum VerdictBasis {
     /// Neither could be assessed (too short a run for a fit, the tool in the cut): called stable, with the fit
     /// missing in the result.
     NoGrowthFit,
-    /// With balls: the vibration neither grew nor decayed significantly and stayed above the quiet level — a limit
-    /// cycle that the balls hold (chatter held at an amplitude, not removed).
+    /// With balls: the vibration did not die out (over the run's last tenth it is above 1 % of the steady
+    /// deflection) and did not grow significantly — a limit cycle the balls hold (chatter held at an amplitude, not
+    /// removed).
     LimitCycle,
-    /// With balls: no significant trend, and the settled vibration is below the quiet level (10⁻⁴ of the steady
-    /// deflection): stable.
-    Quiet,
+    /// With balls: the vibration died out (below 1 % of the steady deflection over the run's last tenth): stable.
+    Decayed,
 }
 
 /// Stable or chatter, by the regenerative criterion.
@@ -105,8 +109,9 @@ pub struct CuttingRun {
 pub(crate) enum Reading {
     /// A linear structure: the deviation from the steady deflection y_eq, chatter when the slope is positive.
     Linear,
-    /// With balls: the deviation from each window's mean (resting balls shift the equilibrium slightly); growth or
-    /// decay only when the slope is beyond two standard errors, otherwise a limit cycle or quiet.
+    /// With balls: the deviation from each window's mean (resting balls shift the equilibrium slightly); stable only
+    /// when the vibration has died out by the run's end, else chatter — growing (slope beyond two standard errors)
+    /// or held as a limit cycle.
     Nonlinear,
 }
 
@@ -196,9 +201,9 @@ pub(crate) fn assess(s: Series, f: Facts, reading: Reading) -> CuttingRun {
         }
         _ => None,
     };
-    let quiet = || {
-        let settled = &s.y[settled_sample..];
-        rms(settled, mean(settled)) < QUIET_RELATIVE * steady.abs().max(FLOOR_FEED_SHARE * f.feed_m)
+    let decayed = || {
+        let tail = &s.y[((1.0 - DECAYED_WINDOW) * n_s as f64) as usize..];
+        rms(tail, mean(tail)) < DECAYED_RELATIVE * steady.abs().max(FLOOR_FEED_SHARE * f.feed_m)
     };
     let (verdict, verdict_basis) = if f.left_cut_settled {
         (Verdict::Chatter, VerdictBasis::LeftTheCut)
@@ -207,12 +212,12 @@ pub(crate) fn assess(s: Series, f: Facts, reading: Reading) -> CuttingRun {
             (Reading::Linear, Some(g)) => {
                 (if g.rate_per_s > 0.0 { Verdict::Chatter } else { Verdict::Stable }, VerdictBasis::GrowthRate)
             }
-            (Reading::Nonlinear, Some(g)) if g.rate_per_s.abs() > SIGNIFICANCE_SE * g.std_error_per_s => {
-                (if g.rate_per_s > 0.0 { Verdict::Chatter } else { Verdict::Stable }, VerdictBasis::GrowthRate)
+            (Reading::Linear, None) => (Verdict::Stable, VerdictBasis::NoGrowthFit),
+            (Reading::Nonlinear, _) if decayed() => (Verdict::Stable, VerdictBasis::Decayed),
+            (Reading::Nonlinear, Some(g)) if g.rate_per_s > SIGNIFICANCE_SE * g.std_error_per_s => {
+                (Verdict::Chatter, VerdictBasis::GrowthRate)
             }
-            (Reading::Nonlinear, _) if quiet() => (Verdict::Stable, VerdictBasis::Quiet),
-            (Reading::Nonlinear, Some(_)) => (Verdict::Chatter, VerdictBasis::LimitCycle),
-            (_, None) => (Verdict::Stable, VerdictBasis::NoGrowthFit),
+            (Reading::Nonlinear, _) => (Verdict::Chatter, VerdictBasis::LimitCycle),
         }
     };
     CuttingRun {

@@ -23,10 +23,12 @@
 //! the error control shortens the steps around them.
 //!
 //! # Verdict
-//! As the linear kernel's, read with balls ([`Reading::Nonlinear`]): the growth of ln RMS about each window's mean
-//! (resting balls shift the equilibrium), counted only beyond two standard errors; without a significant trend the
-//! cut is a limit cycle held by the balls (chatter) unless the settled vibration is quiet (below 10⁻⁴ of the steady
-//! deflection).
+//! Read with balls ([`Reading::Nonlinear`]): stable when the vibration has died out by the end of the run (over its
+//! last tenth, RMS about the mean below 1 % of the steady deflection, where the engagement transient starts);
+//! otherwise chatter — the tool leaving the cut, a growth of ln RMS (about each window's mean: resting balls shift the
+//! equilibrium) beyond two standard errors, or a vibration the balls hold at an amplitude (limit cycle). A slope
+//! fitted through a chaotic, bursting vibration is reported but does not make it stable: its regression error
+//! ignores the bursts' correlation, and a slowly fading limit cycle still marks the surface.
 
 use std::collections::VecDeque;
 use std::f64::consts::PI;

@@ -155,5 +155,15 @@ fn balls_in_the_cut_impact_and_damp_it() {
         assert!(d.stats.impacts > 0);
         // the balls bound the vibration below the bare bar's (here a limit cycle: chatter held, not removed)
         assert!(d.run.rms_vibration_m < 0.5 * b.run.rms_vibration_m);
+        assert_eq!((d.run.verdict, d.run.verdict_basis), (Verdict::Chatter, VerdictBasis::LimitCycle));
     }
+}
+
+#[test]
+fn a_cut_below_the_limit_with_balls_dies_out_and_is_stable() {
+    let p = cut(system(6, 0.165e-3, [0.0, -9.81]), 13_600.0, 1e-6);
+    let p = BallCut { depth_of_cut_m: 0.5 * limit_m(&p), ..p };
+    let run = simulate_with_balls(&p, &NoProgress, &NeverCancel).unwrap().run;
+    assert_eq!((run.verdict, run.verdict_basis), (Verdict::Stable, VerdictBasis::Decayed), "{:?}", run.growth);
+    assert!(run.rms_acceleration_m_s2 < 1.0, "{}", run.rms_acceleration_m_s2);
 }
