@@ -324,6 +324,30 @@ mod tests {
         }
     }
 
+    /// A sharp peak on a broad one (a known curve: a light resonance at Ω/ω1 0.95 riding on a heavily damped one, as
+    /// the L/D 9 ensemble mean looks): the SDOF fit over the half-power points of a 26-point grid — what a grid sweep
+    /// reports as its `peak` — averages the two and misses the maximum, the located peak does not.
+    #[test]
+    fn a_sharp_peak_is_located_where_the_sdof_fit_misses_it() {
+        let curve = |r: f64| 0.6 * sdof(r, 0.06) + 0.35 * sdof(r / 0.95, 0.012);
+        let truth = (0..=250_000).map(|i| curve(0.85 + 0.25 * i as f64 / 250_000.0)).fold(0.0, f64::max);
+        let out = search(&plan(), |reqs| Ok(reqs.iter().map(|&(r, _)| curve(r)).collect()), |g| *g, |_, _| {}).unwrap();
+        let grid: Vec<f64> = (0..26).map(|i| 0.85 + 0.01 * i as f64).collect();
+        let fit = find_peak(&grid, &grid.iter().map(|&r| curve(r)).collect::<Vec<_>>());
+        let (located, fitted) = (out.peak.gain / truth - 1.0, fit.gain / truth - 1.0);
+        eprintln!(
+            "true max {truth:.3}; located {:.3} ({:+.1} %); SDOF fit {:.3} ({:+.1} %)",
+            out.peak.gain,
+            100.0 * located,
+            fit.gain,
+            100.0 * fitted
+        );
+        // measured: located +0.1 %, SDOF fit −9.1 % (true maximum 18.58)
+        assert!(located.abs() < 0.01, "located peak {} vs {truth}", out.peak.gain);
+        assert!(fitted < -0.05, "the SDOF fit was expected to miss: {} vs {truth}", fit.gain);
+        assert!(out.peak.zeta_eq < fit.zeta_eq, "ζ from the located peak must be the smaller (safe) one");
+    }
+
     /// Members scatter (seeded noise of 5 % per run): members are added until the standard error meets the target,
     /// the estimate lies within a few standard errors of the truth, and the safe-side ζ is below the estimate.
     #[test]
