@@ -105,7 +105,7 @@ fn cutting_error(e: CuttingError) -> JobError {
         }
         CuttingError::NonFinite { .. } => JobError::Invalid { field: "cutting".into(), reason: e.to_string() },
         CuttingError::Damper { field, reason } => JobError::Invalid { field, reason },
-        CuttingError::TooManySteps { .. } => {
+        CuttingError::TooManySteps { .. } | CuttingError::TooManyAdaptiveSteps { .. } => {
             JobError::Invalid { field: "simulation.duration_s".into(), reason: e.to_string() }
         }
     }

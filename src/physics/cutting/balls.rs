@@ -366,12 +366,7 @@ pub fn simulate_with_balls(
     let mut next_report = 0.0;
     while t < t_end {
         if stats.steps + stats.rejected_steps >= MAX_BALL_CUT_STEPS {
-            return Err(CuttingError::TooManySteps {
-                duration_s: t_end,
-                steps_per_revolution: 0,
-                steps: stats.steps + stats.rejected_steps,
-                max: MAX_BALL_CUT_STEPS,
-            });
+            return Err(CuttingError::TooManyAdaptiveSteps { duration_s: t_end, time_s: t, max: MAX_BALL_CUT_STEPS });
         }
         if t >= next_report {
             if cancel.is_cancelled() {

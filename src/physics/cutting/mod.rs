@@ -114,6 +114,11 @@ pub enum CuttingError {
         "duration_s: {duration_s} s at {steps_per_revolution} steps per revolution needs {steps} steps, more than the {max} one run may take; shorten the run or lower steps_per_mode_period"
     )]
     TooManySteps { duration_s: f64, steps_per_revolution: u64, steps: u64, max: u64 },
+    /// The error-controlled run with balls took more steps than one job may.
+    #[error(
+        "duration_s: the run with balls took more than {max} steps by t = {time_s} s of {duration_s} s; shorten the run or loosen relative_tolerance"
+    )]
+    TooManyAdaptiveSteps { duration_s: f64, time_s: f64, max: u64 },
     /// A bracket for the simulated limit does not contain a change of verdict.
     #[error("{field}: {reason}")]
     NoBracket { field: &'static str, reason: String },
