@@ -473,17 +473,7 @@ pub fn simulate_with_balls(
     }
     progress.report(1.0);
 
-    let steady: f64 = p
-        .linear_modes()
-        .iter()
-        .map(|m| {
-            let (cam, sam) = (m.direction_deg.to_radians().cos(), m.direction_deg.to_radians().sin());
-            (cb * cam + sb * sam) * cam / m.stiffness_n_m
-        })
-        .sum::<f64>()
-        * v.k_f
-        * v.depth_m
-        * v.feed_m;
+    let steady = v.steady_deflection_m();
     stats.contact_fraction_settled = if nb > 0 { contact_time / ((t_end - settled_from) * nb as f64) } else { 0.0 };
     let facts = Facts {
         step_s: stats.min_step_s,

@@ -172,6 +172,16 @@ pub(crate) struct Validated {
     pub sample_every: usize,
 }
 
+impl Validated {
+    /// y_eq, the steady cut's deflection along n (m): K_f a_p h₀ Σ cos(β − α_j) cos α_j / k_j.
+    pub(crate) fn steady_deflection_m(&self) -> f64 {
+        self.modes.iter().map(|m| m.force_share * m.normal_share / m.stiffness_n_m).sum::<f64>()
+            * self.k_f
+            * self.depth_m
+            * self.feed_m
+    }
+}
+
 /// The stability problem with the same modes, angles and K_f, over a speed range containing n.
 pub(crate) fn stability_problem(p: &CuttingProblem) -> StabilityProblem {
     StabilityProblem {

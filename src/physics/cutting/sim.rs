@@ -118,10 +118,7 @@ pub fn simulate(p: &CuttingProblem, progress: &dyn Progress, cancel: &dyn Cancel
     }
     progress.report(1.0);
 
-    let steady: f64 = modes.iter().map(|m| m.force_share * m.normal_share / m.stiffness_n_m).sum::<f64>()
-        * v.k_f
-        * v.depth_m
-        * v.feed_m;
+    let steady = v.steady_deflection_m();
     let settled_steps = v.total_steps + 1 - settled_step;
     let facts = Facts {
         step_s: dt,
